@@ -1,0 +1,33 @@
+"""Lint, format and the import contracts of shared/STYLE.md, run as part of the tests."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def run(tool: str, *args: str) -> subprocess.CompletedProcess:
+    exe = BIN / tool if (BIN / tool).exists() else shutil.which(tool)
+    if exe is None:
+        pytest.fail(f"{tool} is not installed; install the dev extras (see README)")
+    return subprocess.run([str(exe), *args], cwd=ROOT, capture_output=True, text=True)
+
+
+def test_ruff_lint_is_clean():
+    result = run("ruff", "check", ".")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_ruff_format_is_clean():
+    result = run("ruff", "format", "--check", ".")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_import_contracts_hold():
+    result = run("lint-imports")
+    assert result.returncode == 0, result.stdout + result.stderr

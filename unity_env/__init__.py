@@ -1,0 +1,38 @@
+"""Reacher environments: the MuJoCo stand-in and (later) Unity builds, with the same faces.
+
+``make_env`` returns a PettingZoo ``ParallelEnv``; its ``arms`` attribute is the batched array
+face (:class:`unity_env.arms.ArmsEnv`) that learners use in their hot loop.
+
+    >>> env = make_env("standin", num_arms=20, goal_speed=2.0)
+    >>> obs, infos = env.reset(seed=0)          # dict: agent name -> 33 floats
+    >>> arrays = env.arms                       # or the same environment as arrays
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from unity_env.arms import ArmsEnv, ArmStep
+from unity_env.parallel import ArmsParallelEnv
+from unity_env.spec import EnvParams
+
+ENV_KINDS = ("standin",)
+
+
+def make_env(kind: str = "standin", **kwargs: Any) -> ArmsParallelEnv:
+    """Build an environment.
+
+    Args:
+        kind: ``"standin"`` for the MuJoCo stand-in.
+        **kwargs: for the stand-in, ``num_arms``, ``max_angular_speed``, ``goal_height`` and
+            the environment parameters (``goal_size``, ``goal_speed``, ``gravity``,
+            ``deviation``, ``deviation_freq``); see :class:`unity_env.standin.StandinReacher`.
+    """
+    if kind == "standin":
+        from unity_env.standin import StandinReacher
+
+        return ArmsParallelEnv(StandinReacher(**kwargs), name="reacher_standin")
+    raise ValueError(f"unknown environment kind {kind!r}; choose one of {', '.join(ENV_KINDS)}")
+
+
+__all__ = ["ArmStep", "ArmsEnv", "ArmsParallelEnv", "EnvParams", "make_env"]
