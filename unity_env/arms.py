@@ -39,11 +39,14 @@ class ArmsEnv(Protocol):
         agent_ids: agent names, one per arm, in the row order of every array.
         obs_dim: observation size per arm (33 for Reacher, 99 with stacking 3).
         act_dim: continuous action size per arm (4 for Reacher), each in [-1, 1].
+        obs_scale: ``[obs_dim]`` typical magnitude of each observation (not a bound), for
+            learners that scale their inputs to about 1.
     """
 
     agent_ids: tuple[str, ...]
     obs_dim: int
     act_dim: int
+    obs_scale: np.ndarray
 
     @property
     def num_arms(self) -> int: ...

@@ -12,6 +12,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 BEHAVIOR_NAME = "Reacher?team=0"
 OBS_DIM = 33
 ACT_DIM = 4
@@ -36,6 +38,25 @@ OBS_SLICES: dict[str, slice] = {
     "hand_pos": slice(29, 32),  # local to the lower link: the constant (0, 1, 0)
     "goal_speed": slice(32, 33),  # degrees per physics step
 }
+
+
+# Typical magnitude of each observation, for learners that scale their inputs to about 1: the
+# goal circle's radius for positions, 1 for quaternions and the goal speed, a few rad/s for
+# angular velocities and the speed of a link end at that rate for velocities. Not bounds.
+OBS_SCALE = np.array(
+    [8.0] * 3
+    + [1.0] * 4
+    + [5.0] * 3
+    + [40.0] * 3  # upper link
+    + [8.0] * 3
+    + [1.0] * 4
+    + [5.0] * 3
+    + [40.0] * 3  # lower link
+    + [8.0] * 3
+    + [8.0] * 3
+    + [1.0],  # goal, hand, goal speed
+    dtype=np.float32,
+)
 
 
 def agent_name(agent_id: int) -> str:

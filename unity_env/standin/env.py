@@ -27,6 +27,7 @@ from unity_env.spec import (
     DECISION_PERIOD,
     MAX_DECISIONS,
     OBS_DIM,
+    OBS_SCALE,
     PHYSICS_DT,
     REWARD_PER_PHYSICS_STEP,
     TORQUE_SCALE,
@@ -72,6 +73,7 @@ class StandinReacher:
 
     obs_dim = OBS_DIM
     act_dim = ACT_DIM
+    obs_scale = OBS_SCALE
 
     def __init__(
         self,

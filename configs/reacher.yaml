@@ -1,0 +1,49 @@
+# reacher-train defaults, written out: `reacher-train` with no --config uses exactly these.
+# Copy this file, edit it and pass it with --config; or change single values with
+# --set section.key=value. Unknown keys and out-of-range values are errors.
+
+env:
+  kind: standin          # the MuJoCo stand-in for the Unity Reacher build
+  num_arms: 20
+  max_angular_speed: 7.0 # Rigidbody.maxAngularVelocity: 7 in Unity 2018 (Udacity build), 50 today
+  goal_height: -1.0      # the goal circle's height: -1 in the Udacity build, 0 in current ML-Agents
+  params:                # the build's EnvironmentParametersChannel keys
+    goal_size: 5.0
+    goal_speed: 1.0
+    gravity: 9.81
+    deviation: 0.0
+    deviation_freq: 0.0
+
+ddpg:
+  algorithm: ddpg        # ddpg | td3
+  actor_hidden: [400, 300]   # the paper's table from here to ou_sigma
+  critic_hidden: [400, 300]
+  actor_lr: 0.001
+  critic_lr: 0.001
+  gamma: 0.99
+  tau: 0.005
+  batch_size: 128
+  buffer_size: 1000000
+  learning_starts: 1000  # transitions stored before the first update
+  update_every: 1        # decisions between update rounds ...
+  gradient_steps: 1      # ... and gradient steps per round: 1 per decision of 20 arms
+  ou_theta: 0.15
+  ou_sigma: 0.2
+  obs_normalization: fixed  # fixed (the env's typical magnitudes) | running | none
+  policy_delay: 2        # TD3 only
+  target_noise: 0.2      # TD3 only
+  target_noise_clip: 0.5 # TD3 only
+  device: auto           # auto: CUDA when present, else the CPU
+
+train:
+  episodes: 300
+  seed: 0
+  stop_when_solved: true # solved: the mean of the last 100 episode scores reaches solved_score
+  solved_score: 30.0
+  solved_window: 100
+  torch_threads: 0       # 0: torch's default (all cores)
+
+checkpoint:
+  every_episodes: 10
+  keep_last: 3
+  save_replay: true      # needed for a resumed run to give the same curve

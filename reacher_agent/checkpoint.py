@@ -1,0 +1,105 @@
+"""Checkpoint files: tensors and plain data only (loaded with ``weights_only=True``).
+
+Layout, under ``results/<run-id>/checkpoints/``::
+
+    episode-000050/
+        state.pt      networks, targets, optimizers, normalizer, noise and RNG states, counters
+        replay.npz    the replay buffer (optional: checkpoint.save_replay)
+
+A checkpoint is written into ``episode-000050.partial/`` and renamed into place, so a run
+killed while writing leaves no half checkpoint behind; only the last ``keep_last`` are kept.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import re
+import shutil
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from reacher_agent.ddpg.replay import ReplayBuffer
+
+FORMAT = "reacher-agent-checkpoint"
+VERSION = 1
+STATE_FILE = "state.pt"
+REPLAY_FILE = "replay.npz"
+_NAME = re.compile(r"^episode-(\d{6,})$")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used; the message says which file and what to do."""
+
+
+def checkpoint_name(episode: int) -> str:
+    return f"episode-{episode:06d}"
+
+
+def list_checkpoints(directory: Path) -> list[Path]:
+    """Complete checkpoints in ``directory``, oldest first."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    found = [p for p in directory.iterdir() if p.is_dir() and _NAME.match(p.name)]
+    return sorted(found, key=lambda p: int(_NAME.match(p.name).group(1)))
+
+
+def save_checkpoint(
+    directory: Path,
+    episode: int,
+    state: dict[str, Any],
+    replay: ReplayBuffer | None,
+    keep_last: int,
+) -> Path:
+    """Write a checkpoint for ``episode``; returns its folder."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / checkpoint_name(episode)
+    partial = directory / (final.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir()
+    payload = {"format": FORMAT, "version": VERSION, **state, "has_replay": replay is not None}
+    torch.save(payload, partial / STATE_FILE)
+    if replay is not None:
+        replay.save(partial / REPLAY_FILE)
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(partial, final)
+    for old in list_checkpoints(directory)[:-keep_last]:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    """The state saved in a checkpoint folder (or its ``state.pt``)."""
+    path = Path(path)
+    state_file = path / STATE_FILE if path.is_dir() else path
+    if not state_file.exists():
+        raise CheckpointError(f"no checkpoint at {path} ({STATE_FILE} is missing)")
+    try:
+        state = torch.load(state_file, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, OSError) as err:
+        raise CheckpointError(
+            f"{state_file} is corrupt or not a reacher-agent checkpoint ({err.__class__.__name__}: "
+            f"{str(err).splitlines()[0] if str(err) else 'unreadable'}). Delete its folder to "
+            f"fall back to an earlier checkpoint, or start the run over with --force."
+        ) from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise CheckpointError(
+            f"{state_file} is not a reacher-agent checkpoint (no {FORMAT!r} marker)"
+        )
+    if state.get("version") != VERSION:
+        raise CheckpointError(
+            f"{state_file} has checkpoint format version {state.get('version')}; "
+            f"this reacher-agent reads version {VERSION}"
+        )
+    return state
+
+
+def replay_file(checkpoint: Path) -> Path | None:
+    path = Path(checkpoint) / REPLAY_FILE
+    return path if path.exists() else None

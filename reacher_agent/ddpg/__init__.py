@@ -1,0 +1,11 @@
+"""The learner the reward profiling wraps: decentralized multi-arm DDPG, or TD3.
+
+Parameters and replay are shared by all arms; exploration noise is per arm.
+"""
+
+from reacher_agent.ddpg.learner import Learner
+from reacher_agent.ddpg.noise import OUNoise
+from reacher_agent.ddpg.policy import NoisyPolicy
+from reacher_agent.ddpg.replay import Batch, ReplayBuffer
+
+__all__ = ["Batch", "Learner", "NoisyPolicy", "OUNoise", "ReplayBuffer"]

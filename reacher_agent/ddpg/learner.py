@@ -1,0 +1,166 @@
+"""DDPG (Lillicrap et al. 2016) and TD3 (Fujimoto et al. 2018) updates.
+
+One learner for all arms: the arms act on their own observations with the shared actor (and
+their own noise, see :mod:`reacher_agent.ddpg.noise`), and all their transitions feed one
+replay buffer and one set of networks. The update reads as in the papers:
+
+    q_target = reward + gamma * (1 - terminated) * Q_target(next_obs, actor_target(next_obs))
+    critic_loss = mse(Q(obs, action), q_target)
+    actor_loss = -Q(obs, actor(obs)).mean()
+
+TD3 adds twin critics (the smaller target Q), target policy smoothing (clipped noise on the
+target action) and delayed actor and target updates. It knows no environment and no logging
+backend: :meth:`Learner.update` returns its metrics as a dict.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
+from reacher_agent.ddpg.replay import Batch
+
+
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """``target <- tau * source + (1 - tau) * target``, parameter by parameter."""
+    with torch.no_grad():
+        for t, s in zip(target.parameters(), source.parameters(), strict=True):
+            t.lerp_(s, tau)
+
+
+class Learner:
+    """Networks, targets, optimizers and the update of DDPG or TD3.
+
+    Args:
+        config: the ``ddpg`` section.
+        obs_dim: observation size, from the environment.
+        act_dim: action size, from the environment.
+        obs_scale: ``[obs_dim]`` typical observation magnitudes, from the environment.
+        device: where the networks live.
+        seed: seeds network initialisation and TD3's target noise.
+    """
+
+    def __init__(
+        self,
+        config: DDPGConfig,
+        obs_dim: int,
+        act_dim: int,
+        obs_scale: np.ndarray,
+        device: torch.device,
+        seed: int,
+    ) -> None:
+        self.config = config
+        self.device = device
+        self.td3 = config.algorithm == "td3"
+        torch.manual_seed(seed)  # network initialisation
+        self.normalizer = ObsNormalizer(obs_scale, config.obs_normalization).to(device)
+        self.actor = Actor(obs_dim, act_dim, config.actor_hidden).to(device)
+        self.critics = nn.ModuleList(
+            Critic(obs_dim, act_dim, config.critic_hidden).to(device)
+            for _ in range(2 if self.td3 else 1)
+        )
+        self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
+        self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.generator = torch.Generator(device=device).manual_seed(seed)
+        self.updates = 0
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic actions ``[n, act_dim]`` for raw observations ``[n, obs_dim]``."""
+        x = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
+        return self.actor(self.normalizer(x)).cpu().numpy()
+
+    def observe(self, obs: np.ndarray) -> None:
+        """Fold newly seen raw observations ``[n, obs_dim]`` into the normalizer."""
+        self.normalizer.update(obs)
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One gradient step on ``batch``; returns the losses and the mean Q."""
+        cfg = self.config
+        obs = self.normalizer(self._tensor(batch.obs))
+        next_obs = self.normalizer(self._tensor(batch.next_obs))
+        action = self._tensor(batch.action)
+        reward = self._tensor(batch.reward)
+        terminated = self._tensor(batch.terminated)
+
+        with torch.no_grad():
+            next_action = self.target_actor(next_obs)
+            if self.td3:
+                noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
+                noise = (noise * cfg.target_noise).clamp(
+                    -cfg.target_noise_clip, cfg.target_noise_clip
+                )
+                next_action = (next_action + noise).clamp(-1.0, 1.0)
+            next_q = torch.stack([q(next_obs, next_action) for q in self.target_critics]).amin(0)
+            # a truncated transition has terminated = 0: its target bootstraps
+            q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
+
+        q_values = [critic(obs, action) for critic in self.critics]
+        critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        self.updates += 1
+
+        metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].detach().mean().item()}
+        if self.updates % (cfg.policy_delay if self.td3 else 1) == 0:
+            # The actor's gradient flows through the critic; the critic's own weight gradients
+            # are not needed here, and skipping them saves about a fifth of the update.
+            self.critics[0].requires_grad_(False)
+            actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            self.critics[0].requires_grad_(True)
+            soft_update(self.target_actor, self.actor, cfg.tau)
+            soft_update(self.target_critics, self.critics, cfg.tau)
+            metrics["actor_loss"] = actor_loss.item()
+        return metrics
+
+    # -- what reward profiling and checkpoints see -------------------------------------------
+
+    def policy_parameters(self) -> dict[str, torch.Tensor]:
+        """A copy of the actor's parameters (changing the learner later leaves it alone)."""
+        return {k: v.detach().clone() for k, v in self.actor.state_dict().items()}
+
+    def load_policy_parameters(self, params: dict[str, torch.Tensor]) -> None:
+        self.actor.load_state_dict(params)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything the learner needs to continue, as copies (optimizers hand out their live
+        moment tensors, which a later update would change under a saved state)."""
+        return copy.deepcopy(
+            {
+                "normalizer": self.normalizer.state_dict(),
+                "actor": self.actor.state_dict(),
+                "critics": self.critics.state_dict(),
+                "target_actor": self.target_actor.state_dict(),
+                "target_critics": self.target_critics.state_dict(),
+                "actor_optimizer": self.actor_optimizer.state_dict(),
+                "critic_optimizer": self.critic_optimizer.state_dict(),
+                "generator": self.generator.get_state(),
+                "updates": self.updates,
+            }
+        )
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.actor.load_state_dict(state["actor"])
+        self.critics.load_state_dict(state["critics"])
+        self.target_actor.load_state_dict(state["target_actor"])
+        self.target_critics.load_state_dict(state["target_critics"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.generator.set_state(state["generator"])
+        self.updates = int(state["updates"])
+
+    def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(array, device=self.device)

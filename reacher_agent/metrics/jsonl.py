@@ -1,0 +1,45 @@
+"""``metrics.jsonl``: one JSON object per line, appended and flushed record by record."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+
+class JsonlSink:
+    """Appends each record as a line of JSON to ``path`` and flushes it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._file = open(self.path, "a", encoding="utf-8")
+
+    def write(self, record: Mapping[str, Any]) -> None:
+        self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def read_records(path: Path, event: str | None = None) -> list[dict[str, Any]]:
+    """The records of a metrics file, optionally only those of one ``event``."""
+    records = []
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            if line.strip():
+                record = json.loads(line)
+                if event is None or record.get("event") == event:
+                    records.append(record)
+    return records
+
+
+def truncate_lines(path: Path, keep: int) -> None:
+    """Keep the first ``keep`` lines of ``path`` (a resumed run continues from there)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    if len(lines) > keep:
+        path.write_text("".join(lines[:keep]), encoding="utf-8")

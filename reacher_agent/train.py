@@ -1,0 +1,340 @@
+"""The composition root: builds the environment, learner, replay, noise and sinks, runs the
+episodes, keeps the results folder the way ``mlagents-learn`` users expect::
+
+    results/<run-id>/
+        config.yaml        the fully resolved configuration
+        metrics.jsonl      one JSON object per line (episode, solved, checkpoint, ...)
+        checkpoints/       episode-NNNNNN/ folders (see reacher_agent.checkpoint)
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from reacher_agent import checkpoint as ckpt
+from reacher_agent.config import Config, write_config
+from reacher_agent.ddpg import Learner, NoisyPolicy, OUNoise, ReplayBuffer
+from reacher_agent.loop import EpisodeResult, Learning, UpdateSchedule, run_episode
+from reacher_agent.metrics import MetricsSink, Sinks
+from reacher_agent.metrics.console import ConsoleSink
+from reacher_agent.metrics.jsonl import JsonlSink, truncate_lines
+from unity_env import make_env
+from unity_env.arms import ArmsEnv
+
+
+class RunError(RuntimeError):
+    """A run that cannot start as asked; the message says what to do instead."""
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    root: Path
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.yaml"
+
+    @property
+    def metrics(self) -> Path:
+        return self.root / "metrics.jsonl"
+
+    @property
+    def checkpoints(self) -> Path:
+        return self.root / "checkpoints"
+
+
+def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
+    """The run's folder, checked against ``--resume`` and ``--force``."""
+    paths = RunPaths(Path(results_dir) / run_id)
+    has_data = paths.root.exists() and any(paths.root.iterdir())
+    if resume:
+        if not ckpt.list_checkpoints(paths.checkpoints):
+            raise RunError(
+                f"nothing to resume: {paths.root} has no checkpoint. "
+                f"Start it without --resume (add --force to overwrite what is there)."
+            )
+    elif has_data:
+        if not force:
+            raise RunError(
+                f"previous data from run {run_id!r} was found in {paths.root}. "
+                f"Use --resume to continue it, --force to overwrite it, or another --run-id."
+            )
+        shutil.rmtree(paths.root)
+    paths.root.mkdir(parents=True, exist_ok=True)
+    return paths
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise RunError(f"device {name!r} asked for, but CUDA is not available; use --device cpu")
+    return device
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The environment seed of episode ``episode`` (1-based): a pure function of the run seed,
+    so a resumed run replays the same goals without saving the environment's RNG."""
+    return int(np.random.SeedSequence([seed, 3, episode]).generate_state(1)[0])
+
+
+def make_arms_env(config: Config) -> ArmsEnv:
+    env = config.env
+    return make_env(
+        env.kind,
+        num_arms=env.num_arms,
+        max_angular_speed=env.max_angular_speed,
+        goal_height=env.goal_height,
+        **env.params,
+    ).arms
+
+
+@dataclass
+class Progress:
+    """Counters that a checkpoint carries over."""
+
+    episode: int = 0  # completed episodes
+    decisions: int = 0
+    wall_time: float = 0.0
+    solved_episode: int | None = None
+    metrics_lines: int = 0
+
+    def __post_init__(self) -> None:
+        self.score_means: list[float] = []
+
+
+@dataclass
+class TrainSummary:
+    paths: RunPaths
+    episodes: int
+    solved_episode: int | None
+    interrupted: bool
+    last_checkpoint: Path | None
+
+
+class _CountingSink:
+    """Counts the lines written to metrics.jsonl, so a checkpoint knows where it stands."""
+
+    def __init__(self, progress: Progress) -> None:
+        self.progress = progress
+
+    def write(self, record: Mapping[str, Any]) -> None:
+        self.progress.metrics_lines += 1
+
+    def close(self) -> None:
+        pass
+
+
+def train(
+    config: Config,
+    paths: RunPaths,
+    resume: bool = False,
+    console: MetricsSink | None = None,
+) -> TrainSummary:
+    """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then)."""
+    if config.train.torch_threads:
+        torch.set_num_threads(config.train.torch_threads)
+    device = resolve_device(config.ddpg.device)
+    seed = config.train.seed
+
+    env = make_arms_env(config)
+    learner = Learner(config.ddpg, env.obs_dim, env.act_dim, env.obs_scale, device, seed)
+    noise = OUNoise(
+        env.num_arms,
+        env.act_dim,
+        config.ddpg.ou_theta,
+        config.ddpg.ou_sigma,
+        np.random.default_rng([seed, 1]),
+    )
+    policy = NoisyPolicy(learner, noise)
+    replay = ReplayBuffer(config.ddpg.buffer_size, env.obs_dim, env.act_dim)
+    learning = Learning(
+        learner=learner,
+        replay=replay,
+        schedule=UpdateSchedule(
+            config.ddpg.update_every,
+            config.ddpg.gradient_steps,
+            config.ddpg.learning_starts,
+            config.ddpg.batch_size,
+        ),
+        rng=np.random.default_rng([seed, 2]),
+    )
+
+    progress = Progress()
+    if resume:
+        restored = _restore(paths, learner, noise, learning, progress)
+        truncate_lines(paths.metrics, progress.metrics_lines)
+    write_config(config, paths.config)
+
+    sinks = Sinks(
+        [
+            JsonlSink(paths.metrics),
+            _CountingSink(progress),
+            console or ConsoleSink(config.train.episodes, progress.episode),
+        ]
+    )
+    if resume:
+        sinks.write(
+            {"event": "note", "message": f"resumed from {restored} (episode {progress.episode})"}
+        )
+
+    last_checkpoint: Path | None = None
+    interrupted = False
+
+    def save() -> Path:
+        state = _state(config, learner, noise, learning, progress)
+        path = ckpt.save_checkpoint(
+            paths.checkpoints,
+            progress.episode,
+            state,
+            replay if config.checkpoint.save_replay else None,
+            config.checkpoint.keep_last,
+        )
+        return path
+
+    try:
+        while progress.episode < config.train.episodes:
+            if config.train.stop_when_solved and progress.solved_episode is not None:
+                break
+            started = time.perf_counter()
+            result = run_episode(env, policy, episode_seed(seed, progress.episode + 1), learning)
+            episode_time = time.perf_counter() - started
+            progress.episode += 1
+            progress.decisions += result.decisions
+            progress.wall_time += episode_time
+            _report(sinks, config, env, progress, result, episode_time, learner.updates)
+            due = progress.episode % config.checkpoint.every_episodes == 0
+            if due or progress.episode == config.train.episodes:
+                last_checkpoint = save()
+                sinks.write(
+                    {
+                        "event": "checkpoint",
+                        "episode": progress.episode,
+                        "path": str(last_checkpoint),
+                        "message": f"checkpoint {last_checkpoint}",
+                    }
+                )
+    except KeyboardInterrupt:
+        interrupted = True
+        # A checkpoint of the last completed episode is exact; a new one holds the
+        # interrupted episode's transitions too (that episode is not counted).
+        if last_checkpoint is None or not last_checkpoint.name.endswith(
+            ckpt.checkpoint_name(progress.episode)
+        ):
+            last_checkpoint = save()
+        sinks.write(
+            {
+                "event": "interrupted",
+                "episode": progress.episode,
+                "path": str(last_checkpoint),
+                "message": f"interrupted: saved {last_checkpoint}; continue with --resume",
+            }
+        )
+    else:
+        if last_checkpoint is None or progress.episode % config.checkpoint.every_episodes:
+            last_checkpoint = save()
+    finally:
+        sinks.close()
+        env.close()
+    return TrainSummary(
+        paths, progress.episode, progress.solved_episode, interrupted, last_checkpoint
+    )
+
+
+def _report(
+    sinks: Sinks,
+    config: Config,
+    env: ArmsEnv,
+    progress: Progress,
+    result: EpisodeResult,
+    episode_time: float,
+    total_updates: int,
+) -> None:
+    score_mean = float(result.scores.mean())
+    progress.score_means.append(score_mean)
+    window = config.train.solved_window
+    avg = float(np.mean(progress.score_means[-window:]))
+    sinks.write(
+        {
+            "event": "episode",
+            "episode": progress.episode,
+            "scores": [round(float(s), 4) for s in result.scores],
+            "score_mean": score_mean,
+            "score_avg100": avg,
+            "env_steps": progress.decisions,
+            "transitions": progress.decisions * env.num_arms,
+            "wall_time": progress.wall_time,
+            "episode_time": episode_time,
+            "decisions": result.decisions,
+            "time": {"env": result.env_time, "act": result.act_time, "learn": result.learn_time},
+            "updates": total_updates,
+            "losses": result.losses,
+        }
+    )
+    full_window = len(progress.score_means) >= window
+    if progress.solved_episode is None and full_window and avg >= config.train.solved_score:
+        progress.solved_episode = progress.episode
+        sinks.write(
+            {
+                "event": "solved",
+                "episode": progress.episode,
+                "score_avg100": avg,
+                "wall_time": progress.wall_time,
+                "message": f"solved at episode {progress.episode}: the mean score of the last "
+                f"{window} episodes is {avg:.2f} >= {config.train.solved_score}",
+            }
+        )
+
+
+def _state(
+    config: Config, learner: Learner, noise: OUNoise, learning: Learning, progress: Progress
+) -> dict[str, Any]:
+    return {
+        "config": config.to_dict(),
+        "learner": learner.state_dict(),
+        "noise": noise.state_dict(),
+        "replay_rng": learning.rng.bit_generator.state,
+        "decisions_done": learning.decisions_done,
+        "episode": progress.episode,
+        "decisions": progress.decisions,
+        "wall_time": progress.wall_time,
+        "solved_episode": progress.solved_episode,
+        "metrics_lines": progress.metrics_lines,
+        "score_means": list(progress.score_means),
+    }
+
+
+def _restore(
+    paths: RunPaths, learner: Learner, noise: OUNoise, learning: Learning, progress: Progress
+) -> Path:
+    latest = ckpt.list_checkpoints(paths.checkpoints)[-1]
+    state = ckpt.load_checkpoint(latest)
+    try:
+        learner.load_state_dict(state["learner"])
+        noise.load_state_dict(state["noise"])
+    except (KeyError, RuntimeError, ValueError) as error:
+        raise ckpt.CheckpointError(
+            f"{latest} does not fit this run's networks ({error.__class__.__name__}: "
+            f"{str(error).splitlines()[0]}); was the configuration changed since?"
+        ) from None
+    learning.rng.bit_generator.state = state["replay_rng"]
+    learning.decisions_done = int(state["decisions_done"])
+    replay_path = ckpt.replay_file(latest)
+    if replay_path is not None:
+        learning.replay.load(replay_path)
+    progress.episode = int(state["episode"])
+    progress.decisions = int(state["decisions"])
+    progress.wall_time = float(state["wall_time"])
+    progress.solved_episode = state["solved_episode"]
+    progress.metrics_lines = int(state["metrics_lines"])
+    progress.score_means[:] = [float(s) for s in state["score_means"]]
+    return latest

@@ -1,0 +1,81 @@
+"""Checkpoint files: round trip, atomic folders, last K kept, clear errors."""
+
+import numpy as np
+import pytest
+import torch
+
+from reacher_agent import checkpoint as ckpt
+from reacher_agent.ddpg.replay import ReplayBuffer
+
+
+def state(episode):
+    return {
+        "episode": episode,
+        "weights": {"w": torch.arange(6.0).reshape(2, 3) * episode},
+        "rng": np.random.default_rng(episode).bit_generator.state,
+        "scores": [0.5, 1.5],
+    }
+
+
+def small_replay():
+    replay = ReplayBuffer(10, 2, 1)
+    replay.add(np.ones((3, 2)), np.ones((3, 1)), np.ones(3), np.ones((3, 2)), np.zeros(3))
+    return replay
+
+
+def test_round_trip_with_weights_only_loading(tmp_path):
+    path = ckpt.save_checkpoint(tmp_path, 7, state(7), small_replay(), keep_last=3)
+    assert path.name == "episode-000007"
+    loaded = ckpt.load_checkpoint(path)
+    assert loaded["episode"] == 7 and loaded["has_replay"] is True
+    torch.testing.assert_close(loaded["weights"]["w"], torch.arange(6.0).reshape(2, 3) * 7)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = loaded["rng"]
+    assert rng.random() == np.random.default_rng(7).random()
+    replay = ReplayBuffer(10, 2, 1)
+    replay.load(ckpt.replay_file(path))
+    assert len(replay) == 3
+
+
+def test_only_the_last_k_are_kept_and_no_partial_folder_stays(tmp_path):
+    for episode in (10, 20, 30, 40):
+        ckpt.save_checkpoint(tmp_path, episode, state(episode), None, keep_last=2)
+    names = [p.name for p in ckpt.list_checkpoints(tmp_path)]
+    assert names == ["episode-000030", "episode-000040"]
+    assert not list(tmp_path.glob("*.partial"))
+    assert ckpt.replay_file(tmp_path / "episode-000040") is None
+
+
+def test_a_leftover_partial_folder_is_not_a_checkpoint(tmp_path):
+    ckpt.save_checkpoint(tmp_path, 1, state(1), None, keep_last=3)
+    (tmp_path / "episode-000002.partial").mkdir()  # a run killed while writing
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path)] == ["episode-000001"]
+
+
+def test_corrupt_file_says_what_to_do(tmp_path):
+    path = ckpt.save_checkpoint(tmp_path, 1, state(1), None, keep_last=3)
+    data = (path / "state.pt").read_bytes()
+    (path / "state.pt").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ckpt.CheckpointError, match="corrupt.*Delete its folder.*--force"):
+        ckpt.load_checkpoint(path)
+
+
+def test_foreign_files_are_refused(tmp_path):
+    torch.save({"something": torch.ones(2)}, tmp_path / "other.pt")
+    with pytest.raises(ckpt.CheckpointError, match="not a reacher-agent checkpoint"):
+        ckpt.load_checkpoint(tmp_path / "other.pt")
+    torch.save({"format": ckpt.FORMAT, "version": 99}, tmp_path / "future.pt")
+    with pytest.raises(ckpt.CheckpointError, match="format version 99"):
+        ckpt.load_checkpoint(tmp_path / "future.pt")
+    with pytest.raises(ckpt.CheckpointError, match="state.pt is missing"):
+        ckpt.load_checkpoint(tmp_path / "nowhere")
+
+
+class Evil:
+    """Any class: weights_only loading must refuse to build it."""
+
+
+def test_pickled_objects_are_not_loaded(tmp_path):
+    torch.save({"format": ckpt.FORMAT, "version": ckpt.VERSION, "x": Evil()}, tmp_path / "e.pt")
+    with pytest.raises(ckpt.CheckpointError, match="corrupt or not a reacher-agent checkpoint"):
+        ckpt.load_checkpoint(tmp_path / "e.pt")

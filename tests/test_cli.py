@@ -1,0 +1,182 @@
+"""End-to-end runs through the console scripts: reacher-train and reacher-eval."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).parent
+# Small and fast, but every part real: the stand-in, DDPG updates, checkpoints with replay.
+FAST = [
+    "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
+    "--set", "ddpg.buffer_size=30000", "--set", "ddpg.learning_starts=200",
+    "--set", "ddpg.update_every=25", "--set", "env.num_arms=4",
+    "--set", "train.torch_threads=1",
+]  # fmt: skip
+
+
+def train(tmp_path, *args, check=True):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST, *args]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if check:
+        assert result.returncode == 0, result.stderr
+    return result
+
+
+def records(run_dir, event="episode"):
+    lines = (Path(run_dir) / "metrics.jsonl").read_text().splitlines()
+    return [r for r in map(json.loads, lines) if r["event"] == event]
+
+
+def curve(run_dir):
+    """What must not change between a run and its resumed twin (not the times)."""
+    keep = ("episode", "scores", "score_mean", "score_avg100", "env_steps", "updates", "losses")
+    return [{k: r[k] for k in keep} for r in records(run_dir)]
+
+
+def test_short_run_writes_results_the_mlagents_way(tmp_path):
+    result = train(tmp_path, "--run-id", "short", "--episodes", "2", "--seed", "3")
+    run = tmp_path / "short"
+    assert f"results in {run}" in result.stderr
+    assert "Results in" in result.stderr and "metrics.jsonl" in result.stderr
+    episodes = records(run)
+    assert [r["episode"] for r in episodes] == [1, 2]
+    first = episodes[0]
+    assert len(first["scores"]) == 4 and first["env_steps"] == 1000
+    assert first["score_mean"] == pytest.approx(sum(first["scores"]) / 4, abs=1e-3)
+    assert set(first["time"]) == {"env", "act", "learn"} and first["wall_time"] > 0
+    assert episodes[1]["updates"] > 0 and "critic_loss" in episodes[1]["losses"]
+    config = (run / "config.yaml").read_text()
+    assert "seed: 3" in config and "episodes: 2" in config and "num_arms: 4" in config
+    assert (run / "checkpoints" / "episode-000002" / "replay.npz").exists()
+    # not a TTY: plain progress lines
+    assert "episode 1/2" in result.stderr and "avg100" in result.stderr
+
+
+def test_config_error_names_key_and_section_with_exit_code_2(tmp_path):
+    result = train(tmp_path, "--set", "ddpg.lerning_rate=0.1", check=False)
+    assert result.returncode == 2
+    assert "unknown key 'lerning_rate' in section 'ddpg'" in result.stderr
+    assert "Traceback" not in result.stderr
+    result = train(tmp_path, "--set", "ddpg.tau=7", check=False)
+    assert result.returncode == 2 and "ddpg.tau" in result.stderr
+
+
+def test_existing_run_needs_resume_or_force(tmp_path):
+    train(tmp_path, "--run-id", "again", "--episodes", "1")
+    result = train(tmp_path, "--run-id", "again", "--episodes", "1", check=False)
+    assert result.returncode == 2 and "--resume" in result.stderr and "--force" in result.stderr
+    train(tmp_path, "--run-id", "again", "--episodes", "1", "--force")
+    assert len(records(tmp_path / "again")) == 1
+    result = train(tmp_path, "--run-id", "never", "--resume", check=False)
+    assert result.returncode == 2 and "nothing to resume" in result.stderr
+
+
+def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
+    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1"]
+    train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "2", *common)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "4", "--resume", *common)
+    assert curve(tmp_path / "stopped") == curve(tmp_path / "straight")
+    assert len(records(tmp_path / "straight")) == 4
+
+
+def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):
+    common = ["--seed", "8", "--set", "checkpoint.every_episodes=2"]
+    train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
+    cmd = [
+        str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
+        "--episodes", "4", *FAST, *common,
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    checkpoint = tmp_path / "killed" / "checkpoints" / "episode-000002"
+    deadline = time.time() + 240
+    while not checkpoint.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(records(tmp_path / "killed")) <= 3  # killed before the end
+    train(tmp_path, "--run-id", "killed", "--episodes", "4", "--resume", *common)
+    assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
+
+
+def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    cmd = [
+        str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "int",
+        "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=100",
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    metrics = tmp_path / "int" / "metrics.jsonl"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (metrics.exists() and records(tmp_path / "int")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted: saved" in stderr and "--resume" in stderr
+    assert "Traceback" not in stderr
+    done = len(records(tmp_path / "int"))
+    assert records(tmp_path / "int", "interrupted")[0]["episode"] == done
+    train(tmp_path, "--run-id", "int", "--resume", "--episodes", str(done + 1))
+    assert [r["episode"] for r in records(tmp_path / "int")] == list(range(1, done + 2))
+
+
+def test_corrupt_checkpoint_on_resume_says_what_to_do(tmp_path):
+    train(tmp_path, "--run-id", "bad", "--episodes", "1")
+    state = tmp_path / "bad" / "checkpoints" / "episode-000001" / "state.pt"
+    state.write_bytes(b"garbage")
+    result = train(tmp_path, "--run-id", "bad", "--resume", "--episodes", "2", check=False)
+    assert result.returncode == 1
+    assert "corrupt" in result.stderr and "--force" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_eval_runs_the_trained_policy_deterministically(tmp_path):
+    train(tmp_path, "--run-id", "ev", "--episodes", "1")
+    cmd = [str(BIN / "reacher-eval"), str(tmp_path / "ev"), "--episodes", "2"]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    lines = first.stdout.splitlines()
+    assert lines[0].startswith("checkpoint ") and "episode-000001" in lines[0]
+    assert (
+        lines[1].startswith("episode 1: mean") and len(lines[1].split("per arm:")[1].split()) == 4
+    )
+    assert lines[-1].startswith("mean over 2 episodes and 4 arms:")
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.stdout == first.stdout  # no noise: the same scores
+    checkpoint = tmp_path / "ev" / "checkpoints" / "episode-000001"
+    direct = subprocess.run(
+        [str(BIN / "reacher-eval"), str(checkpoint), "--episodes", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert direct.stdout == first.stdout
+    missing = subprocess.run(
+        [str(BIN / "reacher-eval"), str(tmp_path / "nope")], capture_output=True, text=True
+    )
+    assert missing.returncode == 2 and "does not exist" in missing.stderr
+
+
+@pytest.mark.skipif(os.name != "posix", reason="console scripts live in bin/")
+def test_help_lists_the_mlagents_style_flags():
+    out = subprocess.run(
+        [str(BIN / "reacher-train"), "--help"], capture_output=True, text=True
+    ).stdout
+    for flag in (
+        "--config",
+        "--run-id",
+        "--results-dir",
+        "--episodes",
+        "--seed",
+        "--resume",
+        "--force",
+        "--device",
+        "--set",
+    ):
+        assert flag in out

@@ -1,0 +1,123 @@
+"""Configuration: defaults, strict validation with messages naming section and key, --set."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from reacher_agent.config import (
+    Config,
+    ConfigError,
+    apply_overrides,
+    build_config,
+    load_config,
+    write_config,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_configs_reacher_yaml_holds_exactly_the_defaults():
+    assert load_config(ROOT / "configs" / "reacher.yaml") == Config()
+
+
+def test_defaults_are_the_papers_table():
+    d = Config().ddpg
+    assert (d.actor_lr, d.critic_lr, d.batch_size, d.buffer_size) == (1e-3, 1e-3, 128, 1_000_000)
+    assert (d.tau, d.gamma, d.actor_hidden, d.critic_hidden, d.ou_sigma) == (
+        0.005,
+        0.99,
+        [400, 300],
+        [400, 300],
+        0.2,
+    )
+
+
+def test_unknown_key_names_key_and_section():
+    with pytest.raises(ConfigError, match="unknown key 'lerning_rate' in section 'ddpg'"):
+        build_config({"ddpg": {"lerning_rate": 0.1}})
+
+
+def test_unknown_section_lists_the_sections():
+    with pytest.raises(ConfigError, match="unknown section 'trian'.*env, ddpg, train"):
+        build_config({"trian": {}})
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        (
+            {"ddpg": {"batch_size": 0}},
+            r"ddpg\.batch_size: Input should be greater than 0 \(got 0\)",
+        ),
+        ({"ddpg": {"tau": 1.5}}, r"ddpg\.tau: Input should be less than or equal to 1"),
+        ({"train": {"episodes": "many"}}, r"train\.episodes: Input should be a valid integer"),
+        ({"ddpg": {"algorithm": "sac"}}, r"ddpg\.algorithm: Input should be 'ddpg' or 'td3'"),
+        ({"ddpg": {"device": "tpu"}}, r"ddpg\.device: must be auto, cpu, cuda or cuda:N"),
+        ({"env": {"params": {"goal_sise": 1}}}, r"env\.params: unknown environment parameter"),
+        ({"env": {"params": {"goal_size": -1}}}, r"env\.params: environment parameter 'goal_size'"),
+    ],
+)
+def test_bad_values_name_section_and_key(data, message):
+    with pytest.raises(ConfigError, match=message):
+        build_config(data)
+
+
+def test_several_errors_are_all_reported():
+    with pytest.raises(ConfigError) as info:
+        build_config({"ddpg": {"batch_size": -1, "gamma": 2}})
+    assert "ddpg.batch_size" in str(info.value) and "ddpg.gamma" in str(info.value)
+
+
+def test_env_params_are_completed_with_the_build_defaults():
+    config = build_config({"env": {"params": {"goal_speed": 2}}})
+    assert config.env.params == {
+        "goal_size": 5.0,
+        "goal_speed": 2.0,
+        "gravity": 9.81,
+        "deviation": 0.0,
+        "deviation_freq": 0.0,
+    }
+
+
+def test_set_overrides_parse_yaml_values():
+    data = apply_overrides(
+        {"ddpg": {"tau": 0.1}},
+        [
+            "ddpg.actor_lr=3e-4",
+            "train.stop_when_solved=false",
+            "ddpg.actor_hidden=[64, 64]",
+            "env.params.goal_speed=2",
+        ],
+    )
+    config = build_config(data)
+    assert config.ddpg.actor_lr == 3e-4 and config.ddpg.tau == 0.1
+    assert config.train.stop_when_solved is False
+    assert config.ddpg.actor_hidden == [64, 64]
+    assert config.env.params["goal_speed"] == 2.0
+
+
+@pytest.mark.parametrize("bad", ["ddpg", "ddpg.tau", "=3", "ddpg..tau=1"])
+def test_malformed_set_is_an_error(bad):
+    with pytest.raises(ConfigError, match="--set expects section.key=value"):
+        apply_overrides({}, [bad])
+
+
+def test_unreadable_and_invalid_files(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read config file"):
+        load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ddpg: [unclosed")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(bad)
+    listy = tmp_path / "list.yaml"
+    listy.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="must hold a mapping"):
+        load_config(listy)
+
+
+def test_resolved_config_round_trips_through_yaml(tmp_path):
+    config = build_config({"ddpg": {"algorithm": "td3"}, "train": {"seed": 7}})
+    write_config(config, tmp_path / "config.yaml")
+    assert yaml.safe_load((tmp_path / "config.yaml").read_text())["train"]["seed"] == 7
+    assert load_config(tmp_path / "config.yaml") == config

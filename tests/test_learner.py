@@ -1,0 +1,159 @@
+"""DDPG and TD3 updates: targets, soft updates, truncation, delays, copies and round trips."""
+
+import numpy as np
+import pytest
+import torch
+
+from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg.learner import Learner, soft_update
+from reacher_agent.ddpg.networks import Actor, ObsNormalizer
+from reacher_agent.ddpg.replay import Batch
+
+OBS, ACT = 6, 2
+SCALE = np.full(OBS, 2.0, dtype=np.float32)
+
+
+def make(algorithm="ddpg", **kw):
+    config = DDPGConfig(algorithm=algorithm, actor_hidden=[16], critic_hidden=[16], **kw)
+    return Learner(config, OBS, ACT, SCALE, torch.device("cpu"), seed=0)
+
+
+def batch(n=32, seed=0, terminated=0.0):
+    rng = np.random.default_rng(seed)
+    f = np.float32
+    return Batch(
+        rng.standard_normal((n, OBS)).astype(f),
+        rng.uniform(-1, 1, (n, ACT)).astype(f),
+        rng.uniform(0, 0.04, n).astype(f),
+        rng.standard_normal((n, OBS)).astype(f),
+        np.full(n, terminated, dtype=f),
+    )
+
+
+def test_soft_update_moves_targets_by_tau():
+    source, target = Actor(OBS, ACT, [8]), Actor(OBS, ACT, [8])
+    before = [p.clone() for p in target.parameters()]
+    soft_update(target, source, 0.25)
+    for t, b, s in zip(target.parameters(), before, source.parameters(), strict=True):
+        torch.testing.assert_close(t, 0.75 * b + 0.25 * s)
+
+
+def td_target(learner, b):
+    """The target the update should regress on, computed by hand."""
+    with torch.no_grad():
+        nxt = learner.normalizer(torch.as_tensor(b.next_obs))
+        q = learner.target_critics[0](nxt, learner.target_actor(nxt))
+        return torch.as_tensor(b.reward) + 0.99 * (1 - torch.as_tensor(b.terminated)) * q
+
+
+@pytest.mark.parametrize("terminated", [0.0, 1.0])
+def test_critic_regresses_on_the_td_target_bootstrapping_unless_terminated(terminated):
+    learner = make(critic_lr=1e-2)
+    b = batch(terminated=terminated)
+    target = td_target(learner, b)
+    if terminated:
+        torch.testing.assert_close(target, torch.as_tensor(b.reward))  # no bootstrap
+    obs = learner.normalizer(torch.as_tensor(b.obs))
+    act = torch.as_tensor(b.action)
+    first_loss = learner.update(b)["critic_loss"]
+    with torch.no_grad():
+        expected = torch.nn.functional.mse_loss(learner.critics[0](obs, act), td_target(learner, b))
+    assert first_loss > 0
+    for _ in range(200):
+        learner.update(b)
+    with torch.no_grad():
+        final = torch.nn.functional.mse_loss(learner.critics[0](obs, act), td_target(learner, b))
+    assert final < 0.1 * expected
+
+
+def test_truncated_transitions_bootstrap_from_next_obs():
+    learner = make()
+    cut = batch(terminated=0.0)
+    next_q_part = td_target(learner, cut) - torch.as_tensor(cut.reward)
+    assert torch.all(next_q_part != 0)  # the next state's value counts
+
+
+def test_actor_ascends_the_critic():
+    learner = make(actor_lr=1e-2)
+    b = batch()
+    for _ in range(50):
+        learner.update(b)
+    obs = learner.normalizer(torch.as_tensor(b.obs))
+    with torch.no_grad():
+        q_before = learner.critics[0](obs, learner.actor(obs)).mean()
+    for _ in range(50):
+        learner.update(b)
+    with torch.no_grad():
+        q_after = learner.critics[0](obs, learner.actor(obs)).mean()
+    assert q_after > q_before
+
+
+def test_td3_has_twin_critics_and_delays_the_actor():
+    learner = make("td3", policy_delay=2)
+    assert len(learner.critics) == 2 and len(learner.target_critics) == 2
+    actor_before = learner.policy_parameters()
+    first = learner.update(batch())
+    assert "actor_loss" not in first  # update 1: critics only
+    assert all(torch.equal(v, learner.policy_parameters()[k]) for k, v in actor_before.items())
+    second = learner.update(batch(seed=1))
+    assert "actor_loss" in second
+    assert not all(torch.equal(v, learner.policy_parameters()[k]) for k, v in actor_before.items())
+
+
+def test_ddpg_updates_the_actor_every_step():
+    learner = make()
+    assert len(learner.critics) == 1
+    assert "actor_loss" in learner.update(batch())
+
+
+def test_act_is_deterministic_bounded_and_sized_from_the_inputs():
+    learner = make()
+    obs = np.random.default_rng(0).standard_normal((20, OBS)).astype(np.float32) * 100
+    a, b = learner.act(obs), learner.act(obs)
+    assert a.shape == (20, ACT) and np.array_equal(a, b)
+    assert np.all(np.abs(a) <= 1.0)
+
+
+def test_policy_parameters_are_a_copy():
+    learner = make()
+    snapshot = learner.policy_parameters()
+    frozen = {k: v.clone() for k, v in snapshot.items()}
+    for _ in range(3):
+        learner.update(batch())
+    for key, value in snapshot.items():
+        assert torch.equal(value, frozen[key])  # untouched by later updates
+    assert not all(torch.equal(v, learner.actor.state_dict()[k]) for k, v in snapshot.items())
+    learner.load_policy_parameters(snapshot)
+    for key, value in learner.actor.state_dict().items():
+        assert torch.equal(value, snapshot[key])
+
+
+def test_state_dict_round_trip_continues_identically():
+    a = make("td3")
+    for i in range(3):
+        a.update(batch(seed=i))
+    b = make("td3")
+    b.load_state_dict(a.state_dict())
+    ma, mb = a.update(batch(seed=9)), b.update(batch(seed=9))
+    assert ma == mb
+    for (ka, va), (kb, vb) in zip(
+        a.actor.state_dict().items(), b.actor.state_dict().items(), strict=True
+    ):
+        assert ka == kb and torch.equal(va, vb)
+
+
+def test_obs_normalizer_modes():
+    obs = torch.tensor([[2.0, 4.0], [6.0, 8.0]])
+    fixed = ObsNormalizer(np.array([2.0, 4.0]), "fixed")
+    torch.testing.assert_close(fixed(obs), torch.tensor([[1.0, 1.0], [3.0, 2.0]]))
+    assert torch.equal(ObsNormalizer(np.ones(2), "none")(obs), obs)
+    running = ObsNormalizer(np.ones(2), "running")
+    data = np.random.default_rng(0).normal([5.0, -3.0], [2.0, 0.5], size=(5000, 2))
+    for chunk in np.array_split(data, 50):
+        running.update(chunk)
+    np.testing.assert_allclose(running.mean.numpy(), data.mean(0), rtol=1e-9)
+    np.testing.assert_allclose(running.var.numpy(), data.var(0), rtol=1e-9)
+    out = running(torch.as_tensor(data, dtype=torch.float32))
+    assert abs(out.mean().item()) < 1e-3 and abs(out.std().item() - 1) < 1e-2
+    with pytest.raises(ValueError, match="unknown observation normalization"):
+        ObsNormalizer(np.ones(2), "whiten")
