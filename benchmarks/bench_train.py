@@ -3,8 +3,8 @@
     python benchmarks/bench_train.py --algorithms ddpg td3 --seeds 0 1 2
 
 Each run is ``reacher-train --run-id bench-<algo>-s<seed> --seed <seed>
---set ddpg.algorithm=<algo>`` with the default configuration (it stops once solved: the mean score of the last 100 episodes
-reaches 30). The summary gives the episode at which each run solved, its wall-clock time and
+--set ddpg.algorithm=<algo>`` with the default configuration (it stops once solved: the mean
+score of the last 100 episodes reaches 30). The summary gives the episode at which each run solved, its wall-clock time and
 where the time went (environment, acting, learning), read back from ``metrics.jsonl``.
 """
 
