@@ -4,8 +4,9 @@
 
 Each run is ``reacher-train --run-id bench-<algo>-s<seed> --seed <seed>
 --set ddpg.algorithm=<algo>`` with the default configuration (it stops once solved: the mean
-score of the last 100 episodes reaches 30). The summary gives the episode at which each run solved, its wall-clock time and
-where the time went (environment, acting, learning), read back from ``metrics.jsonl``.
+score of the last 100 episodes reaches 30). The summary gives the episode at which each run
+solved, its wall-clock time and where the time went (environment, acting, learning), read back
+from ``metrics.jsonl``.
 """
 
 from __future__ import annotations
