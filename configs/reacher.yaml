@@ -22,6 +22,7 @@ ddpg:
   critic_lr: 0.001
   gamma: 0.99
   tau: 0.005
+  reward_scale: 1.0      # the learner trains on reward * reward_scale
   batch_size: 128
   buffer_size: 1000000
   learning_starts: 1000  # transitions stored before the first update
@@ -47,3 +48,13 @@ checkpoint:
   every_episodes: 10
   keep_last: 3
   save_replay: true      # needed for a resumed run to give the same curve
+
+profiling:               # reward profiling with consensus voting (see the README)
+  variant: three_points  # vanilla | lookback | mixup | three_points
+  every_episodes: 50
+  eval_episodes: 5       # E: rollouts per voter and candidate
+  voters: 5
+  mix_lambda:            # a number in [0, 1], or a Beta spec as here (the authors' script)
+    beta: [2.0, 2.0]
+    clip: [0.75, 0.9]
+  scope: actor           # actor | actor_critic

@@ -1,4 +1,5 @@
-"""Typed, validated configuration: YAML sections ``env``, ``ddpg``, ``train``, ``checkpoint``.
+"""Typed, validated configuration: YAML sections ``env``, ``ddpg``, ``train``, ``checkpoint``,
+``profiling``.
 
 Validation is pydantic's (strict: an unknown key, a wrong type or an out-of-range value is an
 error); :class:`ConfigError` turns its report into lines that name the section and the key.
@@ -12,7 +13,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from unity_env.spec import EnvParams
 
@@ -59,13 +69,16 @@ class DDPGConfig(_Section):
     critic_lr: PositiveFloat = 1e-3
     gamma: UnitInterval = 0.99
     tau: UnitInterval = 0.005
+    reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
     batch_size: PositiveInt = 128
     buffer_size: PositiveInt = 1_000_000
     learning_starts: NonNegativeInt = 1000  # transitions in the replay before updates begin
     update_every: PositiveInt = 1  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     ou_theta: NonNegativeFloat = 0.15
-    ou_sigma: NonNegativeFloat = 0.2
+    ou_sigma: NonNegativeFloat = 0.2  # in the first episode; then times ou_sigma_decay each
+    ou_sigma_decay: UnitInterval = 1.0  # episode, down to ou_sigma_min
+    ou_sigma_min: NonNegativeFloat = 0.0
     # fixed: divide by the environment's typical observation magnitudes; running: running
     # mean and std of the observations seen; none: raw observations
     obs_normalization: Literal["fixed", "running", "none"] = "fixed"
@@ -101,20 +114,69 @@ class CheckpointConfig(_Section):
     save_replay: bool = True  # needed for a resumed run to match an uninterrupted one
 
 
+class BetaLambda(_Section):
+    """Lambda drawn from Beta(beta[0], beta[1]) each round, then clipped to ``clip``."""
+
+    beta: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
+    clip: tuple[Annotated[float, Field(ge=0, le=1)], Annotated[float, Field(ge=0, le=1)]] = (
+        0.75,
+        0.90,
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BetaLambda:
+        if self.clip[0] > self.clip[1]:
+            raise ValueError(f"clip must be [low, high] with low <= high, got {list(self.clip)}")
+        return self
+
+
+class ProfilingConfig(_Section):
+    """Reward profiling: which variant, how often, with how many rollouts and voters."""
+
+    variant: Literal["vanilla", "lookback", "mixup", "three_points"] = "three_points"
+    every_episodes: PositiveInt = 50
+    eval_episodes: PositiveInt = 5  # E: rollouts per voter and candidate
+    voters: PositiveInt = 5
+    # a number in [0, 1], or a Beta spec (the authors' script: Beta(2, 2) clipped to [0.75, 0.9])
+    mix_lambda: Annotated[
+        Annotated[Annotated[float, Field(ge=0, le=1)], Tag("number")]
+        | Annotated[BetaLambda, Tag("beta spec")],
+        Discriminator(lambda v: "beta spec" if isinstance(v, Mapping | BetaLambda) else "number"),
+    ] = Field(default_factory=BetaLambda)
+    scope: Literal["actor", "actor_critic"] = "actor"
+
+
 class Config(_Section):
     env: EnvConfig = Field(default_factory=EnvConfig)
     ddpg: DDPGConfig = Field(default_factory=DDPGConfig)
     train: TrainConfig = Field(default_factory=TrainConfig)
     checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
+    profiling: ProfilingConfig = Field(default_factory=ProfilingConfig)
+
+    @model_validator(mode="after")
+    def _enough_arms_for_the_voters(self) -> Config:
+        p = self.profiling
+        if p.variant != "vanilla" and p.voters > self.env.num_arms:
+            raise ValueError(
+                f"profiling.voters is {p.voters} but env.num_arms is {self.env.num_arms}: "
+                f"every voter needs at least one arm of its own"
+            )
+        return self
 
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")
 
 
+_UNION_TAGS = {"number", "beta spec"}  # names of the mix_lambda forms, not keys
+
+
 def _format(error: ValidationError) -> str:
     lines = []
     for item in error.errors():
-        loc = [str(part) for part in item["loc"]]
+        loc = [str(part) for part in item["loc"] if part not in _UNION_TAGS]
+        if not loc:  # a check across sections
+            lines.append(item["msg"].removeprefix("Value error, "))
+            continue
         section, key = (loc[0], ".".join(loc[1:])) if len(loc) > 1 else ("top level", loc[0])
         if item["type"] == "extra_forbidden":
             what = f"unknown key {key!r} in section {section!r}"

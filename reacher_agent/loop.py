@@ -44,13 +44,17 @@ class UpdateSchedule(NamedTuple):
 
 @dataclass
 class Learning:
-    """What the loop needs to learn while it acts (absent when it only evaluates)."""
+    """What the loop needs to store and learn while it acts (absent when it only acts).
 
-    learner: Learns
+    With ``schedule`` None the loop only stores transitions (reward profiling's evaluation
+    rollouts feed the replay without updating anything).
+    """
+
+    learner: Learns | None
     replay: ReplayBuffer
-    schedule: UpdateSchedule
-    rng: np.random.Generator  # draws the replay batches
-    decisions_done: int = 0  # over the whole run; the schedule counts on it
+    schedule: UpdateSchedule | None
+    rng: np.random.Generator | None  # draws the replay batches
+    decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
 
 
 @dataclass
@@ -99,6 +103,7 @@ def run_episode(
 
         if learning is not None:
             learning.replay.add(obs, actions, step.reward, step.obs, step.terminated)
+        if learning is not None and learning.schedule is not None:
             learning.learner.observe(step.obs)
             learning.decisions_done += 1
             due = learning.schedule.updates_due(learning.decisions_done, len(learning.replay))

@@ -20,8 +20,10 @@ import numpy as np
 import torch
 
 from reacher_agent import checkpoint as ckpt
-from reacher_agent.config import Config, write_config
+from reacher_agent.config import BetaLambda, Config, write_config
+from reacher_agent.consensus import MixLambda, RewardProfiler, RoundResult, Scored, split_voters
 from reacher_agent.ddpg import Learner, NoisyPolicy, OUNoise, ReplayBuffer
+from reacher_agent.evaluation import evaluate_candidates, plan_evaluation
 from reacher_agent.loop import EpisodeResult, Learning, UpdateSchedule, run_episode
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
@@ -87,6 +89,47 @@ def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, 3, episode]).generate_state(1)[0])
 
 
+def exploration_sigma(config: Config, episode: int) -> float:
+    """The OU noise scale of training episode ``episode`` (1-based)."""
+    d = config.ddpg
+    return max(d.ou_sigma_min, d.ou_sigma * d.ou_sigma_decay ** (episode - 1))
+
+
+def eval_seed(seed: int, round_: int, episode: int) -> int:
+    """The environment seed of evaluation episode ``episode`` of profiling round ``round_``."""
+    return int(np.random.SeedSequence([seed, 4, round_, episode]).generate_state(1)[0])
+
+
+def make_profiler(
+    config: Config, env: ArmsEnv, learner: Learner, replay: ReplayBuffer
+) -> RewardProfiler:
+    """Reward profiling wired to this learner and environment; the profiler sees only
+    functions to copy, load and score parameters."""
+    p = config.profiling
+    lam = p.mix_lambda
+    mix_lambda = (
+        MixLambda(alpha=lam.beta[0], beta=lam.beta[1], clip=lam.clip)
+        if isinstance(lam, BetaLambda)
+        else MixLambda(fixed=lam)
+    )
+    voter_arms = split_voters(env.num_arms, p.voters) if p.variant != "vanilla" else []
+
+    def evaluate(candidates: dict, round_: int) -> Scored:
+        plan = plan_evaluation(voter_arms, len(candidates), p.eval_episodes)
+        seeds = [eval_seed(config.train.seed, round_, j) for j in range(plan.episodes)]
+        return Scored(*evaluate_candidates(env, learner.act_with, candidates, plan, seeds, replay))
+
+    return RewardProfiler(
+        p.variant,
+        p.every_episodes,
+        mix_lambda,
+        np.random.default_rng([config.train.seed, 5]),
+        get_params=lambda: learner.profiled_parameters(p.scope),
+        set_params=learner.load_profiled_parameters,
+        evaluate=evaluate,
+    )
+
+
 def make_arms_env(config: Config) -> ArmsEnv:
     env = config.env
     return make_env(
@@ -143,6 +186,9 @@ def train(
     """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then)."""
     if config.train.torch_threads:
         torch.set_num_threads(config.train.torch_threads)
+    # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
+    # CPUs handle tens of times slower; flushing them to zero changes nothing else.
+    torch.set_flush_denormal(True)
     device = resolve_device(config.ddpg.device)
     seed = config.train.seed
 
@@ -169,9 +215,11 @@ def train(
         rng=np.random.default_rng([seed, 2]),
     )
 
+    profiler = make_profiler(config, env, learner, replay)
+
     progress = Progress()
     if resume:
-        restored = _restore(paths, learner, noise, learning, progress)
+        restored = _restore(paths, learner, noise, learning, progress, profiler)
         truncate_lines(paths.metrics, progress.metrics_lines)
     write_config(config, paths.config)
 
@@ -191,7 +239,7 @@ def train(
     interrupted = False
 
     def save() -> Path:
-        state = _state(config, learner, noise, learning, progress)
+        state = _state(config, learner, noise, learning, progress, profiler)
         path = ckpt.save_checkpoint(
             paths.checkpoints,
             progress.episode,
@@ -206,12 +254,18 @@ def train(
             if config.train.stop_when_solved and progress.solved_episode is not None:
                 break
             started = time.perf_counter()
+            noise.sigma = exploration_sigma(config, progress.episode + 1)
             result = run_episode(env, policy, episode_seed(seed, progress.episode + 1), learning)
             episode_time = time.perf_counter() - started
             progress.episode += 1
             progress.decisions += result.decisions
             progress.wall_time += episode_time
             _report(sinks, config, env, progress, result, episode_time, learner.updates)
+            if profiler.due(progress.episode):
+                round_result = profiler.run_round(progress.episode)
+                progress.wall_time += round_result.eval_time
+                progress.decisions += round_result.eval_decisions
+                _report_round(sinks, config, round_result)
             due = progress.episode % config.checkpoint.every_episodes == 0
             if due or progress.episode == config.train.episodes:
                 last_checkpoint = save()
@@ -295,10 +349,41 @@ def _report(
         )
 
 
+def _report_round(sinks: Sinks, config: Config, r: RoundResult) -> None:
+    v = r.vote
+    scores = {name: [round(x, 4) for x in means] for name, means in v.voter_means.items()}
+    summary = ", ".join(
+        f"{name} {v.overall_means[name]:.2f} ({v.ballots[name]} votes)" for name in v.ballots
+    )
+    sinks.write(
+        {
+            "event": "profiling",
+            "round": r.round,
+            "episode": r.episode,
+            "variant": config.profiling.variant,
+            "lambda": r.lam,
+            "scores": scores,
+            "ballots": v.ballots,
+            "winner": v.winner,
+            "eval_episodes": r.eval_episodes,
+            "eval_time": r.eval_time,
+            "message": f"profiling round {r.round} at episode {r.episode}: {summary} "
+            f"-> {v.winner} (lambda {r.lam:.3f}, {r.eval_episodes} eval episodes, "
+            f"{r.eval_time:.1f}s)",
+        }
+    )
+
+
 def _state(
-    config: Config, learner: Learner, noise: OUNoise, learning: Learning, progress: Progress
+    config: Config,
+    learner: Learner,
+    noise: OUNoise,
+    learning: Learning,
+    progress: Progress,
+    profiler: RewardProfiler,
 ) -> dict[str, Any]:
     return {
+        "profiler": profiler.state_dict(),
         "config": config.to_dict(),
         "learner": learner.state_dict(),
         "noise": noise.state_dict(),
@@ -314,13 +399,19 @@ def _state(
 
 
 def _restore(
-    paths: RunPaths, learner: Learner, noise: OUNoise, learning: Learning, progress: Progress
+    paths: RunPaths,
+    learner: Learner,
+    noise: OUNoise,
+    learning: Learning,
+    progress: Progress,
+    profiler: RewardProfiler,
 ) -> Path:
     latest = ckpt.list_checkpoints(paths.checkpoints)[-1]
     state = ckpt.load_checkpoint(latest)
     try:
         learner.load_state_dict(state["learner"])
         noise.load_state_dict(state["noise"])
+        profiler.load_state_dict(state["profiler"])
     except (KeyError, RuntimeError, ValueError) as error:
         raise ckpt.CheckpointError(
             f"{latest} does not fit this run's networks ({error.__class__.__name__}: "

@@ -17,6 +17,7 @@ FAST = [
     "--set", "ddpg.buffer_size=30000", "--set", "ddpg.learning_starts=200",
     "--set", "ddpg.update_every=25", "--set", "env.num_arms=4",
     "--set", "train.torch_threads=1",
+    "--set", "profiling.voters=2", "--set", "profiling.eval_episodes=2",
 ]  # fmt: skip
 
 
@@ -78,12 +79,44 @@ def test_existing_run_needs_resume_or_force(tmp_path):
 
 
 def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
-    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1"]
+    # with profiling every episode, so the profiler's state is carried over too
+    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1",
+              "--set", "profiling.every_episodes=1"]  # fmt: skip
     train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
     train(tmp_path, "--run-id", "stopped", "--episodes", "2", *common)
     train(tmp_path, "--run-id", "stopped", "--episodes", "4", "--resume", *common)
     assert curve(tmp_path / "stopped") == curve(tmp_path / "straight")
     assert len(records(tmp_path / "straight")) == 4
+
+    def decisions(run):
+        keep = ("round", "lambda", "scores", "ballots", "winner")
+        return [{k: r[k] for k in keep} for r in records(tmp_path / run, "profiling")]
+
+    assert decisions("stopped") == decisions("straight") and len(decisions("straight")) == 4
+
+
+def test_short_run_with_profiling_every_episode(tmp_path):
+    result = train(
+        tmp_path, "--run-id", "prof", "--episodes", "3", "--set", "profiling.every_episodes=1",
+        "--set", "profiling.variant=three_points",
+    )  # fmt: skip
+    rounds = records(tmp_path / "prof", "profiling")
+    assert [r["round"] for r in rounds] == [1, 2, 3] and [r["episode"] for r in rounds] == [1, 2, 3]
+    for r in rounds:
+        assert r["variant"] == "three_points" and r["winner"] in ("old", "new", "mix")
+        assert set(r["scores"]) == {"old", "new", "mix"}
+        assert all(len(per_voter) == 2 for per_voter in r["scores"].values())  # 2 voters
+        assert sum(r["ballots"].values()) == 2
+        assert 0.75 <= r["lambda"] <= 0.9
+        assert r["eval_episodes"] == 3  # 2 arms per voter: ceil(3 candidates x 2 / 2)
+    assert "profiling round 1 at episode 1" in result.stderr
+    # evaluation decisions count as environment steps: 3 training + 9 evaluation episodes
+    assert records(tmp_path / "prof")[-1]["env_steps"] == 1000 * (3 + 6)
+    vanilla = train(
+        tmp_path, "--run-id", "van", "--episodes", "2", "--set", "profiling.every_episodes=1",
+        "--set", "profiling.variant=vanilla",
+    )  # fmt: skip
+    assert records(tmp_path / "van", "profiling") == [] and "profiling round" not in vanilla.stderr
 
 
 def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):

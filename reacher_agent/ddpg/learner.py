@@ -88,7 +88,7 @@ class Learner:
         obs = self.normalizer(self._tensor(batch.obs))
         next_obs = self.normalizer(self._tensor(batch.next_obs))
         action = self._tensor(batch.action)
-        reward = self._tensor(batch.reward)
+        reward = self._tensor(batch.reward) * cfg.reward_scale
         terminated = self._tensor(batch.terminated)
 
         with torch.no_grad():
@@ -134,6 +134,33 @@ class Learner:
     def load_policy_parameters(self, params: dict[str, torch.Tensor]) -> None:
         self.actor.load_state_dict(params)
 
+    def profiled_parameters(self, scope: str) -> dict[str, torch.Tensor]:
+        """A copy of the parameters reward profiling compares: the actor's (``actor.*``), and
+        with scope ``actor_critic`` the critics' too (``critics.*``)."""
+        modules = {"actor": self.actor}
+        if scope == "actor_critic":
+            modules["critics"] = self.critics
+        elif scope != "actor":
+            raise ValueError(f"unknown profiling scope {scope!r}; use actor or actor_critic")
+        return {
+            f"{prefix}.{name}": tensor.detach().clone()
+            for prefix, module in modules.items()
+            for name, tensor in module.state_dict().items()
+        }
+
+    def load_profiled_parameters(self, params: dict[str, torch.Tensor]) -> None:
+        """Load what :meth:`profiled_parameters` gave (targets and optimizers are kept)."""
+        for prefix, module in (("actor", self.actor), ("critics", self.critics)):
+            part = _part(params, prefix)
+            if part:
+                module.load_state_dict(part)
+
+    @torch.no_grad()
+    def act_with(self, params: dict[str, torch.Tensor], obs: np.ndarray) -> np.ndarray:
+        """Deterministic actions of the actor part of ``params`` (see profiled_parameters)."""
+        x = self.normalizer(torch.as_tensor(obs, dtype=torch.float32, device=self.device))
+        return torch.func.functional_call(self.actor, _part(params, "actor"), (x,)).cpu().numpy()
+
     def state_dict(self) -> dict[str, Any]:
         """Everything the learner needs to continue, as copies (optimizers hand out their live
         moment tensors, which a later update would change under a saved state)."""
@@ -164,3 +191,8 @@ class Learner:
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(array, device=self.device)
+
+
+def _part(params: dict[str, torch.Tensor], prefix: str) -> dict[str, torch.Tensor]:
+    start = prefix + "."
+    return {k[len(start) :]: v for k, v in params.items() if k.startswith(start)}

@@ -1,0 +1,120 @@
+"""Reward profiling (Lookback, Mixup, Three-Points) with consensus voting.
+
+Each round: ``old`` is the parameter set accepted at the previous round (the initial one at the
+first), ``new`` the learner's current one, ``mix = lambda * new + (1 - lambda) * old``. The
+variant's candidates are scored by evaluation rollouts, the voters decide
+(:mod:`reacher_agent.consensus.voting`), and the winner becomes the learner's parameters and the
+next round's ``old``.
+
+The profiler is algorithm-agnostic: it is given a way to take a copy of the parameters, a way to
+load parameters, and a way to score candidates; it knows nothing of DDPG or TD3.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, Params, mix, snapshot
+from reacher_agent.consensus.voting import Vote, vote
+
+
+class Scored(NamedTuple):
+    """What an evaluation returns: candidate -> per voter -> returns, and what it cost."""
+
+    returns: dict[str, list[list[float]]]
+    episodes: int
+    decisions: int
+
+
+Evaluate = Callable[[dict[str, Params], int], Scored]  # (candidates, round) -> Scored
+
+
+class RoundResult(NamedTuple):
+    round: int
+    episode: int
+    lam: float
+    vote: Vote
+    eval_episodes: int
+    eval_decisions: int
+    eval_time: float
+
+
+class RewardProfiler:
+    """Runs profiling rounds every ``every_episodes`` training episodes.
+
+    Args:
+        variant: ``vanilla`` (never evaluates), ``lookback``, ``mixup`` or ``three_points``.
+        every_episodes: training episodes between rounds.
+        mix_lambda: the mixing weight, fixed or drawn per round.
+        rng: draws lambda; saved in checkpoints.
+        get_params: a copy of the parameters in scope.
+        set_params: load parameters in scope into the learner.
+        evaluate: scores candidates (see :data:`Evaluate`).
+    """
+
+    def __init__(
+        self,
+        variant: str,
+        every_episodes: int,
+        mix_lambda: MixLambda,
+        rng: np.random.Generator,
+        get_params: Callable[[], Params],
+        set_params: Callable[[Params], None],
+        evaluate: Evaluate,
+    ) -> None:
+        if variant not in VARIANT_CANDIDATES:
+            raise ValueError(f"unknown profiling variant {variant!r}")
+        self.variant = variant
+        self.every_episodes = every_episodes
+        self.mix_lambda = mix_lambda
+        self.rng = rng
+        self.get_params = get_params
+        self.set_params = set_params
+        self.evaluate = evaluate
+        self.rounds = 0
+        self.accepted: Params | None = None if variant == "vanilla" else snapshot(get_params())
+
+    def due(self, episode: int) -> bool:
+        return self.variant != "vanilla" and episode > 0 and episode % self.every_episodes == 0
+
+    def run_round(self, episode: int) -> RoundResult:
+        """Compare the candidates, load the winner, remember it as the next ``old``."""
+        assert self.accepted is not None
+        started = time.perf_counter()
+        self.rounds += 1
+        old, new = self.accepted, snapshot(self.get_params())
+        lam = self.mix_lambda.draw(self.rng)
+        pool = {"old": old, "new": new}
+        if "mix" in VARIANT_CANDIDATES[self.variant]:
+            pool["mix"] = mix(new, old, lam)
+        candidates = {name: pool[name] for name in VARIANT_CANDIDATES[self.variant]}
+        scored = self.evaluate(candidates, self.rounds)
+        decision = vote(scored.returns)
+        winner = candidates[decision.winner]
+        self.set_params(winner)
+        self.accepted = snapshot(winner)
+        return RoundResult(
+            self.rounds,
+            episode,
+            lam,
+            decision,
+            scored.episodes,
+            scored.decisions,
+            time.perf_counter() - started,
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "rounds": self.rounds,
+            "rng": self.rng.bit_generator.state,
+            "accepted": self.accepted,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.rounds = int(state["rounds"])
+        self.rng.bit_generator.state = state["rng"]
+        self.accepted = state["accepted"]
