@@ -29,7 +29,9 @@ ddpg:
   update_every: 1        # decisions between update rounds ...
   gradient_steps: 1      # ... and gradient steps per round: 1 per decision of 20 arms
   ou_theta: 0.15
-  ou_sigma: 0.2
+  ou_sigma: 0.2          # in the first episode, then times ou_sigma_decay per episode,
+  ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)
+  ou_sigma_min: 0.05
   obs_normalization: fixed  # fixed (the env's typical magnitudes) | running | none
   policy_delay: 2        # TD3 only
   target_noise: 0.2      # TD3 only

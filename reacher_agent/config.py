@@ -76,9 +76,12 @@ class DDPGConfig(_Section):
     update_every: PositiveInt = 1  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     ou_theta: NonNegativeFloat = 0.15
-    ou_sigma: NonNegativeFloat = 0.2  # in the first episode; then times ou_sigma_decay each
-    ou_sigma_decay: UnitInterval = 1.0  # episode, down to ou_sigma_min
-    ou_sigma_min: NonNegativeFloat = 0.0
+    # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
+    # each episode down to ou_sigma_min: training scores carry the noise, and with a constant
+    # 0.2 a policy that scores 38.8 deterministically scores about 35 in training.
+    ou_sigma: NonNegativeFloat = 0.2
+    ou_sigma_decay: UnitInterval = 0.98
+    ou_sigma_min: NonNegativeFloat = 0.05
     # fixed: divide by the environment's typical observation magnitudes; running: running
     # mean and std of the observations seen; none: raw observations
     obs_normalization: Literal["fixed", "running", "none"] = "fixed"

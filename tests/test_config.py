@@ -128,4 +128,5 @@ def test_exploration_noise_decays_per_episode_down_to_its_floor():
 
     config = build_config({"ddpg": {"ou_sigma": 0.2, "ou_sigma_decay": 0.5, "ou_sigma_min": 0.03}})
     assert [exploration_sigma(config, e) for e in (1, 2, 3, 4)] == [0.2, 0.1, 0.05, 0.03]
-    assert exploration_sigma(Config(), 500) == Config().ddpg.ou_sigma  # default: no decay
+    assert exploration_sigma(Config(), 1) == 0.2  # the paper's sigma, at first
+    assert exploration_sigma(Config(), 500) == 0.05
