@@ -238,16 +238,30 @@ def train(
     last_checkpoint: Path | None = None
     interrupted = False
 
-    def save() -> Path:
-        state = _state(config, learner, noise, learning, progress, profiler)
-        path = ckpt.save_checkpoint(
-            paths.checkpoints,
-            progress.episode,
-            state,
-            replay if config.checkpoint.save_replay else None,
-            config.checkpoint.keep_last,
+    def checkpoint(event: str = "checkpoint", message: str = "checkpoint {path}") -> None:
+        nonlocal last_checkpoint
+        # A checkpoint of this episode already written is exact; don't write it twice.
+        current = last_checkpoint is not None and last_checkpoint.name == ckpt.checkpoint_name(
+            progress.episode
         )
-        return path
+        if current and event == "checkpoint":
+            return
+        if not current:
+            last_checkpoint = ckpt.save_checkpoint(
+                paths.checkpoints,
+                progress.episode,
+                _state(config, learner, noise, learning, progress, profiler),
+                replay if config.checkpoint.save_replay else None,
+                config.checkpoint.keep_last,
+            )
+        sinks.write(
+            {
+                "event": event,
+                "episode": progress.episode,
+                "path": str(last_checkpoint),
+                "message": message.format(path=last_checkpoint),
+            }
+        )
 
     try:
         while progress.episode < config.train.episodes:
@@ -266,36 +280,15 @@ def train(
                 progress.wall_time += round_result.eval_time
                 progress.decisions += round_result.eval_decisions
                 _report_round(sinks, config, round_result)
-            due = progress.episode % config.checkpoint.every_episodes == 0
-            if due or progress.episode == config.train.episodes:
-                last_checkpoint = save()
-                sinks.write(
-                    {
-                        "event": "checkpoint",
-                        "episode": progress.episode,
-                        "path": str(last_checkpoint),
-                        "message": f"checkpoint {last_checkpoint}",
-                    }
-                )
+            if progress.episode % config.checkpoint.every_episodes == 0:
+                checkpoint()
     except KeyboardInterrupt:
         interrupted = True
-        # A checkpoint of the last completed episode is exact; a new one holds the
-        # interrupted episode's transitions too (that episode is not counted).
-        if last_checkpoint is None or not last_checkpoint.name.endswith(
-            ckpt.checkpoint_name(progress.episode)
-        ):
-            last_checkpoint = save()
-        sinks.write(
-            {
-                "event": "interrupted",
-                "episode": progress.episode,
-                "path": str(last_checkpoint),
-                "message": f"interrupted: saved {last_checkpoint}; continue with --resume",
-            }
-        )
+        # A new checkpoint holds the interrupted episode's transitions too; that episode is
+        # not counted, and a resumed run starts the next one.
+        checkpoint("interrupted", "interrupted: saved {path}; continue with --resume")
     else:
-        if last_checkpoint is None or progress.episode % config.checkpoint.every_episodes:
-            last_checkpoint = save()
+        checkpoint()
     finally:
         sinks.close()
         env.close()
@@ -421,7 +414,10 @@ def _restore(
     learning.decisions_done = int(state["decisions_done"])
     replay_path = ckpt.replay_file(latest)
     if replay_path is not None:
-        learning.replay.load(replay_path)
+        try:
+            learning.replay.load(replay_path)
+        except ValueError as error:
+            raise ckpt.CheckpointError(f"cannot resume: {error}") from None
     progress.episode = int(state["episode"])
     progress.decisions = int(state["decisions"])
     progress.wall_time = float(state["wall_time"])
