@@ -14,6 +14,7 @@ from pathlib import Path
 
 from reacher_agent.checkpoint import CheckpointError
 from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
+from unity_env.arms import EnvironmentCrashed
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -21,6 +22,69 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 def _fail(message: str, code: int) -> int:
     print(f"error: {message}", file=sys.stderr)
     return code
+
+
+def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+    """The environment flags reacher-train and reacher-eval share (``env`` config section)."""
+    group = parser.add_argument_group("environment (default: the MuJoCo stand-in)")
+    group.add_argument(
+        "--unity-binary",
+        metavar="PATH",
+        help="train on this Unity build (env.kind=unity, env.unity.binary)",
+    )
+    group.add_argument(
+        "--base-port",
+        type=int,
+        help="the build connects to base-port + worker-id (env.unity.base_port, default 5005)",
+    )
+    group.add_argument("--worker-id", type=int, help="env.unity.worker_id (default 0)")
+    group.add_argument("--time-scale", type=float, help="Unity time scale (default 20)")
+    graphics = group.add_mutually_exclusive_group()
+    graphics.add_argument(
+        "--no-graphics",
+        dest="no_graphics",
+        action="store_const",
+        const=True,
+        help="run the build headless, -nographics -batchmode (the default)",
+    )
+    graphics.add_argument(
+        "--graphics",
+        dest="no_graphics",
+        action="store_const",
+        const=False,
+        help="let the build render",
+    )
+    group.add_argument(
+        "--timeout-wait", type=int, help="seconds for the build to connect or answer (default 60)"
+    )
+    group.add_argument(
+        "--env-param",
+        dest="env_params",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an environment parameter, e.g. goal_speed=2 (repeatable)",
+    )
+
+
+def _env_overrides(args: argparse.Namespace) -> list[str]:
+    flags = {
+        "env.unity.binary": args.unity_binary,
+        "env.unity.base_port": args.base_port,
+        "env.unity.worker_id": args.worker_id,
+        "env.unity.time_scale": args.time_scale,
+        "env.unity.no_graphics": args.no_graphics,
+        "env.unity.timeout_wait": args.timeout_wait,
+    }
+    overrides = [f"{key}={value}" for key, value in flags.items() if value is not None]
+    if args.unity_binary is not None:
+        overrides.append("env.kind=unity")
+    for item in args.env_params:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--env-param expects KEY=VALUE, got {item!r}")
+        overrides.append(f"env.params.{key}={value}")
+    return overrides
 
 
 def train_parser() -> argparse.ArgumentParser:
@@ -55,12 +119,14 @@ def train_parser() -> argparse.ArgumentParser:
         metavar="SECTION.KEY=VALUE",
         help="set any config value (repeatable)",
     )
+    add_env_arguments(parser)
     return parser
 
 
 def _flag_overrides(args: argparse.Namespace) -> list[str]:
     flags = {"train.episodes": args.episodes, "train.seed": args.seed, "ddpg.device": args.device}
-    return [f"{key}={value}" for key, value in flags.items() if value is not None]
+    given = [f"{key}={value}" for key, value in flags.items() if value is not None]
+    return given + _env_overrides(args)
 
 
 def resolve_train_config(args: argparse.Namespace) -> Config:
@@ -80,6 +146,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
 def train_main(argv: Sequence[str] | None = None) -> int:
     args = train_parser().parse_args(argv)
     from reacher_agent.train import RunError, prepare_run, train  # torch loads here, not for --help
+    from unity_env.unity import UnityBuildError
 
     try:
         config = resolve_train_config(args)
@@ -89,9 +156,9 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     print(f"run {args.run_id!r}: results in {paths.root}", file=sys.stderr)
     try:
         summary = train(config, paths, resume=args.resume)
-    except CheckpointError as error:
+    except (CheckpointError, EnvironmentCrashed) as error:
         return _fail(str(error), EXIT_FAILED)
-    except RunError as error:
+    except (RunError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)
     solved = (
         f"solved at episode {summary.solved_episode}"
@@ -128,12 +195,14 @@ def eval_parser() -> argparse.ArgumentParser:
         metavar="env.KEY=VALUE",
         help="change the environment (repeatable)",
     )
+    add_env_arguments(parser)
     return parser
 
 
 def eval_main(argv: Sequence[str] | None = None) -> int:
     args = eval_parser().parse_args(argv)
     from reacher_agent.evaluation import evaluate_checkpoint, find_checkpoint
+    from unity_env.unity import UnityBuildError
 
     if args.episodes < 1:
         return _fail("--episodes must be at least 1", EXIT_USAGE)
@@ -143,11 +212,12 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         bad = [o for o in args.overrides if not o.startswith("env.")]
         if bad:
             raise ConfigError(f"reacher-eval only changes the env section, not {bad[0]!r}")
-        config = build_config(apply_overrides(read_yaml(config_path), [*args.overrides, *flags]))
+        overrides = [*args.overrides, *_env_overrides(args), *flags]
+        config = build_config(apply_overrides(read_yaml(config_path), overrides))
         scores = evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
-    except (ConfigError, FileNotFoundError) as error:
+    except (ConfigError, FileNotFoundError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)
-    except CheckpointError as error:
+    except (CheckpointError, EnvironmentCrashed) as error:
         return _fail(str(error), EXIT_FAILED)
     print(f"checkpoint {checkpoint}")
     for episode, per_arm in enumerate(scores, start=1):

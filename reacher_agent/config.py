@@ -41,14 +41,27 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False, validate_assignment=True)
 
 
+class UnityConfig(_Section):
+    """A Unity build, through mlagents-envs (``env.kind: unity``)."""
+
+    binary: str | None = None  # the build's executable; none: wait for the Unity Editor
+    worker_id: NonNegativeInt = 0
+    base_port: Annotated[int, Field(ge=1024, le=65535)] = 5005  # listens on base_port + id
+    time_scale: PositiveFloat = 20.0
+    no_graphics: bool = True  # -nographics -batchmode
+    timeout_wait: PositiveInt = 60  # seconds for the build to connect or answer
+    max_restarts: NonNegativeInt = 3  # a build that dies is restarted this often per run
+
+
 class EnvConfig(_Section):
     """Which environment to train on and how it is set up."""
 
-    kind: Literal["standin"] = "standin"
+    kind: Literal["standin", "unity"] = "standin"
     num_arms: PositiveInt = 20
     max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
     goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents
     params: dict[str, float] = Field(default_factory=lambda: EnvParams().as_dict())
+    unity: UnityConfig = Field(default_factory=UnityConfig)
 
     @field_validator("params", mode="before")
     @classmethod
@@ -159,7 +172,8 @@ class Config(_Section):
     @model_validator(mode="after")
     def _enough_arms_for_the_voters(self) -> Config:
         p = self.profiling
-        if p.variant != "vanilla" and p.voters > self.env.num_arms:
+        # a Unity build says how many arms it has once it runs; the profiler checks then
+        if p.variant != "vanilla" and self.env.kind == "standin" and p.voters > self.env.num_arms:
             raise ValueError(
                 f"profiling.voters is {p.voters} but env.num_arms is {self.env.num_arms}: "
                 f"every voter needs at least one arm of its own"

@@ -29,7 +29,7 @@ from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
 from reacher_agent.metrics.jsonl import JsonlSink, truncate_lines
 from unity_env import make_env
-from unity_env.arms import ArmsEnv
+from unity_env.arms import ArmsEnv, EnvironmentCrashed
 
 
 class RunError(RuntimeError):
@@ -56,7 +56,7 @@ class RunPaths:
 def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
     """The run's folder, checked against ``--resume`` and ``--force``."""
     paths = RunPaths(Path(results_dir) / run_id)
-    has_data = paths.root.exists() and any(paths.root.iterdir())
+    has_data = paths.metrics.exists() or paths.checkpoints.exists()
     if resume:
         if not ckpt.list_checkpoints(paths.checkpoints):
             raise RunError(
@@ -130,8 +130,23 @@ def make_profiler(
     )
 
 
-def make_arms_env(config: Config) -> ArmsEnv:
+def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
+    """The environment of ``config``; a Unity build writes its log into ``log_folder``."""
     env = config.env
+    if env.kind == "unity":
+        u = env.unity
+        return make_env(
+            "unity",
+            file_name=u.binary,
+            worker_id=u.worker_id,
+            base_port=u.base_port,
+            no_graphics=u.no_graphics,
+            time_scale=u.time_scale,
+            env_params=env.params,
+            timeout_wait=u.timeout_wait,
+            seed=config.train.seed,
+            log_folder=log_folder,
+        ).arms
     return make_env(
         env.kind,
         num_arms=env.num_arms,
@@ -192,7 +207,13 @@ def train(
     device = resolve_device(config.ddpg.device)
     seed = config.train.seed
 
-    env = make_arms_env(config)
+    env = make_arms_env(config, log_folder=paths.root)
+    if config.profiling.variant != "vanilla" and config.profiling.voters > env.num_arms:
+        env.close()
+        raise RunError(
+            f"profiling.voters is {config.profiling.voters} but the environment has "
+            f"{env.num_arms} arms: every voter needs at least one arm of its own"
+        )
     learner = Learner(config.ddpg, env.obs_dim, env.act_dim, env.obs_scale, device, seed)
     noise = OUNoise(
         env.num_arms,
@@ -263,20 +284,49 @@ def train(
             }
         )
 
+    restarts = 0
+
+    def recover(error: EnvironmentCrashed, what: str) -> None:
+        """A build that died is started again, up to env.unity.max_restarts times a run."""
+        nonlocal restarts
+        if restarts >= config.env.unity.max_restarts:
+            raise EnvironmentCrashed(
+                f"the environment crashed again ({error}); it was restarted {restarts} times "
+                f"already (env.unity.max_restarts). Resume with --resume once it is fixed."
+            ) from None
+        restarts += 1
+        sinks.write(
+            {"event": "note", "restarts": restarts,
+             "message": f"environment crashed ({error}); restarting it "
+             f"({restarts}/{config.env.unity.max_restarts}) and {what}"}
+        )  # fmt: skip
+        env.restart()
+
     try:
         while progress.episode < config.train.episodes:
             if config.train.stop_when_solved and progress.solved_episode is not None:
                 break
             started = time.perf_counter()
             noise.sigma = exploration_sigma(config, progress.episode + 1)
-            result = run_episode(env, policy, episode_seed(seed, progress.episode + 1), learning)
+            try:
+                result = run_episode(
+                    env, policy, episode_seed(seed, progress.episode + 1), learning
+                )
+            except EnvironmentCrashed as error:
+                recover(error, f"playing episode {progress.episode + 1} again")
+                continue
             episode_time = time.perf_counter() - started
             progress.episode += 1
             progress.decisions += result.decisions
             progress.wall_time += episode_time
             _report(sinks, config, env, progress, result, episode_time, learner.updates)
             if profiler.due(progress.episode):
-                round_result = profiler.run_round(progress.episode)
+                while True:
+                    try:
+                        round_result = profiler.run_round(progress.episode)
+                        break
+                    except EnvironmentCrashed as error:
+                        recover(error, "running the profiling round again")
                 progress.wall_time += round_result.eval_time
                 progress.decisions += round_result.eval_decisions
                 _report_round(sinks, config, round_result)

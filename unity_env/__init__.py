@@ -12,27 +12,34 @@ from __future__ import annotations
 
 from typing import Any
 
-from unity_env.arms import ArmsEnv, ArmStep
+from unity_env.arms import ArmsEnv, ArmStep, EnvironmentCrashed
 from unity_env.parallel import ArmsParallelEnv
 from unity_env.spec import EnvParams
 
-ENV_KINDS = ("standin",)
+ENV_KINDS = ("standin", "unity")
 
 
 def make_env(kind: str = "standin", **kwargs: Any) -> ArmsParallelEnv:
     """Build an environment.
 
     Args:
-        kind: ``"standin"`` for the MuJoCo stand-in.
+        kind: ``"standin"`` for the MuJoCo stand-in, ``"unity"`` for a Unity build.
         **kwargs: for the stand-in, ``num_arms``, ``max_angular_speed``, ``goal_height`` and
             the environment parameters (``goal_size``, ``goal_speed``, ``gravity``,
             ``deviation``, ``deviation_freq``); see :class:`unity_env.standin.StandinReacher`.
+            For a build: ``file_name``, ``worker_id``, ``base_port``, ``no_graphics``,
+            ``time_scale``, ``env_params``, ``timeout_wait``, ...; see
+            :class:`unity_env.unity.UnityReacher`.
     """
     if kind == "standin":
         from unity_env.standin import StandinReacher
 
         return ArmsParallelEnv(StandinReacher(**kwargs), name="reacher_standin")
+    if kind == "unity":
+        from unity_env.unity import UnityReacher
+
+        return ArmsParallelEnv(UnityReacher(**kwargs), name="reacher_unity")
     raise ValueError(f"unknown environment kind {kind!r}; choose one of {', '.join(ENV_KINDS)}")
 
 
-__all__ = ["ArmStep", "ArmsEnv", "ArmsParallelEnv", "EnvParams", "make_env"]
+__all__ = ["ArmStep", "ArmsEnv", "ArmsParallelEnv", "EnvParams", "EnvironmentCrashed", "make_env"]

@@ -22,6 +22,10 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 
+class EnvironmentCrashed(RuntimeError):
+    """The environment died mid-episode; ``restart()`` brings it back (the episode is lost)."""
+
+
 class ArmStep(NamedTuple):
     """What one decision step returns, one row per arm in :attr:`ArmsEnv.agent_ids` order."""
 
@@ -62,6 +66,10 @@ class ArmsEnv(Protocol):
         ...
 
     def close(self) -> None: ...
+
+    def restart(self) -> None:
+        """Bring a crashed environment back; the next call must be ``reset()``."""
+        ...
 
 
 def check_actions(actions: Any, agent_ids: tuple[str, ...], act_dim: int) -> np.ndarray:

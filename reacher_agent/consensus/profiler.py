@@ -85,20 +85,21 @@ class RewardProfiler:
         """Compare the candidates, load the winner, remember it as the next ``old``."""
         assert self.accepted is not None
         started = time.perf_counter()
-        self.rounds += 1
+        number = self.rounds + 1
         old, new = self.accepted, snapshot(self.get_params())
         lam = self.mix_lambda.draw(self.rng)
         pool = {"old": old, "new": new}
         if "mix" in VARIANT_CANDIDATES[self.variant]:
             pool["mix"] = mix(new, old, lam)
         candidates = {name: pool[name] for name in VARIANT_CANDIDATES[self.variant]}
-        scored = self.evaluate(candidates, self.rounds)
+        scored = self.evaluate(candidates, number)  # if this fails, nothing has changed
         decision = vote(scored.returns)
         winner = candidates[decision.winner]
         self.set_params(winner)
         self.accepted = snapshot(winner)
+        self.rounds = number
         return RoundResult(
-            self.rounds,
+            number,
             episode,
             lam,
             decision,

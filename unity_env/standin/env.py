@@ -213,6 +213,10 @@ class StandinReacher:
     def close(self) -> None:
         self._episode_over = True
 
+    def restart(self) -> None:
+        """The stand-in does not crash; this only ends the current episode."""
+        self._episode_over = True
+
     # -- internals ---------------------------------------------------------------------------
 
     def _start_goals(self) -> None:

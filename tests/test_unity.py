@@ -1,0 +1,192 @@
+"""The Unity path, for real: mlagents-envs' UnityEnvironment launches the stand-in build (a
+program speaking the ML-Agents wire protocol), through the adapter and through reacher-train."""
+
+import itertools
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from unity_env import make_env
+from unity_env.spec import MAX_DECISIONS
+from unity_env.standin import StandinReacher
+from unity_env.standin_build import install
+from unity_env.unity import BuildCrashed, UnityBuildError, UnityReacher
+
+BIN = Path(sys.executable).parent
+_ports = itertools.count(5300 + (os.getpid() % 200) * 10)
+
+
+def free_port():
+    for port in _ports:
+        with socket.socket() as s:
+            try:
+                s.bind(("localhost", port))
+            except OSError:
+                continue
+            return port
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    return install(tmp_path_factory.mktemp("standin-build"))
+
+
+@pytest.fixture
+def unity(build, tmp_path):
+    env = UnityReacher(build, base_port=free_port(), seed=7, log_folder=tmp_path)
+    yield env
+    env.close()
+
+
+def test_behavior_spec_comes_from_the_build(unity, tmp_path):
+    assert unity.behavior_name == "Reacher?team=0"
+    assert (unity.num_arms, unity.obs_dim, unity.act_dim) == (20, 33, 4)
+    assert unity.agent_ids[3] == "Reacher?team=0?agent_id=3"
+    log = (tmp_path / "Player-0.log").read_text()
+    assert "-nographics" in log and "-batchmode" in log and "time_scale = 20.0" in log
+
+
+def test_episodes_are_1000_decisions_ending_in_truncation_as_the_direct_standin(unity):
+    direct = StandinReacher(20)
+    rng = np.random.default_rng(0)
+    for episode in range(2):  # the second begins with the build's automatic restart
+        obs = unity.reset()
+        np.testing.assert_array_equal(obs, direct.reset(seed=7 if episode == 0 else None))
+        for t in range(MAX_DECISIONS):
+            actions = rng.uniform(-1, 1, (20, 4)).astype(np.float32)
+            step, twin = unity.step(actions), direct.step(actions)
+            np.testing.assert_array_equal(step.obs, twin.obs)
+            np.testing.assert_array_equal(step.reward, twin.reward)
+            assert step.obs.dtype == np.float32
+            counts = step.reward / 0.01
+            np.testing.assert_allclose(counts, np.round(counts), atol=1e-4)
+            if t < MAX_DECISIONS - 1:
+                assert not step.truncated.any()
+        assert step.truncated.all() and not step.terminated.any()
+        with pytest.raises(RuntimeError, match="call reset"):
+            unity.step(actions)
+
+
+def test_an_environment_parameter_changes_what_the_build_does(build):
+    env = UnityReacher(build, base_port=free_port(), env_params={"goal_speed": 0.0})
+    try:
+        assert np.all(env.reset()[:, 32] == 0.0)  # goals stand still
+        obs = env.reset(options={"goal_size": 40.0})  # per reset, as with the stand-in
+        step = env.step(np.zeros((20, 4), dtype=np.float32))
+        assert np.all(obs[:, 32] == 0.0) and np.allclose(step.reward, 0.04)  # all in the goal
+    finally:
+        env.close()
+
+
+def test_pettingzoo_face_over_the_build(build):
+    env = make_env("unity", file_name=build, base_port=free_port())
+    try:
+        obs, _ = env.reset()
+        assert set(obs) == set(env.possible_agents) and len(obs) == 20
+        out = env.step({a: env.action_space(a).sample() for a in env.agents})
+        assert all(isinstance(r, float) for r in out[1].values())
+    finally:
+        env.close()
+
+
+def test_a_killed_build_raises_and_restarts(unity):
+    unity.reset()
+    unity.step(np.zeros((20, 4), dtype=np.float32))
+    os.kill(unity._env._process.pid, signal.SIGKILL)
+    with pytest.raises(BuildCrashed, match="stopped answering"):
+        for _ in range(5):
+            unity.step(np.zeros((20, 4), dtype=np.float32))
+    unity.restart()
+    assert unity.reset().shape == (20, 33)
+    assert unity.step(np.zeros((20, 4), dtype=np.float32)).obs.shape == (20, 33)
+
+
+def test_missing_or_not_executable_build_fails_before_launch(tmp_path):
+    with pytest.raises(UnityBuildError, match="Unity build not found: .*nowhere.x86_64"):
+        UnityReacher(tmp_path / "nowhere.x86_64")
+    plain = tmp_path / "Reacher.x86_64"
+    plain.write_text("#!/bin/sh\n")
+    with pytest.raises(UnityBuildError, match="not executable; make it so with: chmod \\+x"):
+        UnityReacher(plain)
+
+
+def test_a_taken_port_names_the_port_and_the_flag(build):
+    port = free_port()
+    with socket.socket() as s:
+        s.bind(("localhost", port))
+        s.listen()
+        with pytest.raises(UnityBuildError, match=f"port {port} is taken.*--base-port"):
+            UnityReacher(build, base_port=port)
+
+
+def test_a_build_that_never_connects_times_out_with_its_log(tmp_path):
+    silent = tmp_path / "Silent.x86_64"
+    silent.write_text("#!/bin/sh\nsleep 30\n")
+    silent.chmod(0o755)
+    with pytest.raises(UnityBuildError, match="did not connect within 2 s; its log: .*Player-0"):
+        UnityReacher(silent, base_port=free_port(), timeout_wait=2, log_folder=tmp_path)
+
+
+# -- through reacher-train ------------------------------------------------------------------
+
+FAST = ["--set", "ddpg.update_every=100", "--set", "ddpg.buffer_size=50000",
+        "--set", "train.torch_threads=1", "--set", "profiling.eval_episodes=1"]  # fmt: skip
+
+
+def train(tmp_path, *args):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+
+def episodes(run_dir):
+    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    return [r for r in map(json.loads, lines) if r["event"] == "episode"]
+
+
+def test_reacher_train_on_a_unity_binary(build, tmp_path):
+    result = train(
+        tmp_path, "--run-id", "u", "--episodes", "1", "--unity-binary", str(build),
+        "--base-port", str(free_port()), "--env-param", "goal_speed=1.5",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    run = tmp_path / "u"
+    assert len(episodes(run)) == 1 and len(episodes(run)[0]["scores"]) == 20
+    assert "environment parameter goal_speed = 1.5" in (run / "Player-0.log").read_text()
+    assert "kind: unity" in (run / "config.yaml").read_text()
+
+
+def test_reacher_train_restarts_a_build_that_dies_and_carries_on(build, tmp_path):
+    # A build that dies 6 s into its first launch, then runs normally: a test double of a
+    # crashing player, around the real stand-in build.
+    marker = tmp_path / "crashed-once"
+    flaky = tmp_path / "Flaky.x86_64"
+    first = f'touch "{marker}"; exec timeout -s KILL 6 "{build}" "$@"'
+    flaky.write_text(f'#!/bin/sh\nif [ ! -e "{marker}" ]; then {first}; fi\nexec "{build}" "$@"\n')
+    flaky.chmod(0o755)
+    result = train(
+        tmp_path, "--run-id", "flaky", "--episodes", "1", "--unity-binary", str(flaky),
+        "--base-port", str(free_port()), "--timeout-wait", "20",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "environment crashed" in result.stderr and "restarting it (1/3)" in result.stderr
+    assert [r["episode"] for r in episodes(tmp_path / "flaky")] == [1]
+
+
+def test_reacher_train_with_a_missing_binary_exits_2_with_a_message(tmp_path):
+    result = train(tmp_path, "--unity-binary", str(tmp_path / "Reacher.x86_64"))
+    assert result.returncode == 2
+    assert "Unity build not found" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_standin_build_without_a_port_says_so():
+    result = subprocess.run(
+        [str(BIN / "reacher-standin-build")], capture_output=True, text=True, timeout=60
+    )
+    assert result.returncode == 2 and "--mlagents-port is required" in result.stderr

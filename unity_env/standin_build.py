@@ -1,0 +1,298 @@
+"""A stand-in Unity build: a program that ``UnityEnvironment`` launches as its ``file_name`` and
+that speaks the ML-Agents wire protocol (communication API 1.5.0) as a Unity player does,
+backed by the MuJoCo stand-in. With it, the whole Unity path (launch, handshake, side channels,
+steps, close, crash) runs for real without a Unity build.
+
+    reacher-standin-build --install builds/standin       # lays down builds/standin/Reacher.x86_64
+    reacher-train --unity-binary builds/standin/Reacher.x86_64
+
+As a Unity player, it is the gRPC client: it connects to ``localhost:--mlagents-port`` and calls
+``Exchange`` with each of its messages, the answer being Python's next command. See
+``shared/reference/unity-reacher.md`` section 3. Episodes end by max step; like the build, every
+arm then starts its next episode at once, its terminal and first decision in one message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import shlex
+import stat
+import sys
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+from typing import ClassVar
+
+import grpc
+import numpy as np
+from mlagents_envs.communicator_objects.agent_info_pb2 import AgentInfoProto
+from mlagents_envs.communicator_objects.command_pb2 import QUIT, RESET, STEP
+from mlagents_envs.communicator_objects.observation_pb2 import NONE, ObservationProto
+from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
+from mlagents_envs.communicator_objects.unity_to_external_pb2_grpc import (
+    UnityToExternalProtoStub,
+)
+from mlagents_envs.side_channel import IncomingMessage, SideChannel
+from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
+
+from unity_env.spec import ACT_DIM, BEHAVIOR_NAME, EnvParams
+from unity_env.standin import StandinReacher
+
+COMMUNICATION_VERSION = "1.5.0"
+PACKAGE_VERSION = "2.0.1"  # the com.unity.ml-agents version a Reacher build of that API reports
+ENGINE_CHANNEL = uuid.UUID("e951342c-4f7e-11ea-b238-784f4387d1f7")
+PARAMETERS_CHANNEL = uuid.UUID("534c891e-810f-11ea-a9d0-822485860400")
+ANALYTICS_CHANNEL = uuid.UUID("b664a4a9-d86f-5a5f-95cb-e8353a7e8356")
+
+log = logging.getLogger("reacher-standin-build")
+
+
+class EngineConfigurationReceiver(SideChannel):
+    """The build's end of EngineConfigurationChannel: records what Python asked for. (A
+    headless stand-in has nothing to render and never waits for wall-clock time.)"""
+
+    NAMES: ClassVar[dict[int, str]] = {
+        0: "resolution", 1: "quality_level", 2: "time_scale", 3: "target_frame_rate",
+        4: "capture_frame_rate",
+    }  # fmt: skip
+
+    def __init__(self) -> None:
+        super().__init__(ENGINE_CHANNEL)
+        self.settings: dict[str, object] = {}
+
+    def on_message_received(self, msg: IncomingMessage) -> None:
+        kind = msg.read_int32()
+        name = self.NAMES.get(kind, f"unknown({kind})")
+        if kind == 0:
+            value: object = (msg.read_int32(), msg.read_int32())
+        elif kind == 2:
+            value = msg.read_float32()
+        else:
+            value = msg.read_int32()
+        self.settings[name] = value
+        log.info("engine configuration: %s = %s", name, value)
+
+
+class EnvironmentParametersReceiver(SideChannel):
+    """The build's end of EnvironmentParametersChannel. Floats are stored and read at the start
+    of each episode, as ``EnvironmentParameters.GetWithDefault`` does; keys the Reacher does not
+    use are ignored, as the build ignores them. Samplers are not supported (logged)."""
+
+    def __init__(self) -> None:
+        super().__init__(PARAMETERS_CHANNEL)
+        self.values: dict[str, float] = {}
+
+    def on_message_received(self, msg: IncomingMessage) -> None:
+        key = msg.read_string()
+        kind = msg.read_int32()
+        if kind != 0:
+            log.warning("environment parameter %r: samplers are not supported, ignored", key)
+            return
+        value = msg.read_float32()
+        if key in EnvParams.names():
+            self.values[key] = value
+            log.info("environment parameter %s = %s", key, value)
+        else:
+            log.info("environment parameter %s is not used by the Reacher, ignored", key)
+
+
+class AnalyticsReceiver(SideChannel):
+    """Python's training-analytics messages: nothing to do with them."""
+
+    def __init__(self) -> None:
+        super().__init__(ANALYTICS_CHANNEL)
+
+    def on_message_received(self, msg: IncomingMessage) -> None:
+        pass
+
+
+class StandinPlayer:
+    """The player loop: handshake, then one ``Exchange`` per step until Python closes."""
+
+    def __init__(self, port: int, num_arms: int) -> None:
+        self.port = port
+        self.env = StandinReacher(num_arms)
+        self.engine = EngineConfigurationReceiver()
+        self.parameters = EnvironmentParametersReceiver()
+        self.channels = SideChannelManager([self.engine, self.parameters, AnalyticsReceiver()])
+        self.ids = list(range(num_arms))
+        self.obs = np.zeros((num_arms, self.env.obs_dim), dtype=np.float32)
+        self.seed: int | None = None
+        self.sent_brain = False
+
+    def run(self, connect_timeout: float = 30.0) -> int:
+        channel = grpc.insecure_channel(f"localhost:{self.port}")
+        stub = UnityToExternalProtoStub(channel)
+        try:
+            grpc.channel_ready_future(channel).result(timeout=connect_timeout)
+        except grpc.FutureTimeoutError:
+            log.error("no trainer listening on localhost:%d", self.port)
+            return 1
+        log.info("connected to localhost:%d", self.port)
+
+        reply = stub.Exchange(self._initialization_message())
+        self.seed = int(reply.unity_input.rl_initialization_input.seed)
+        log.info(
+            "trainer: communication version %s, package %s, seed %d",
+            reply.unity_input.rl_initialization_input.communication_version,
+            reply.unity_input.rl_initialization_input.package_version,
+            self.seed,
+        )
+        message = UnityMessageProto()
+        message.header.status = 200  # the second, empty message of the handshake
+        while True:
+            try:
+                reply = stub.Exchange(message)
+            except grpc.RpcError as error:
+                log.info("trainer went away (%s); exiting", error.code())
+                return 0
+            if reply.header.status != 200:
+                log.info("trainer closed the connection (status %d)", reply.header.status)
+                return 0
+            rl_input = reply.unity_input.rl_input
+            self.channels.process_side_channel_message(rl_input.side_channel)
+            if rl_input.command == QUIT:
+                return 0
+            if rl_input.command == RESET:
+                message = self._agents_message(self._reset())
+            elif rl_input.command == STEP:
+                message = self._agents_message(self._step(rl_input))
+            else:
+                log.error("unknown command %d", rl_input.command)
+                return 1
+
+    # -- messages ------------------------------------------------------------------------
+
+    @staticmethod
+    def _initialization_message() -> UnityMessageProto:
+        message = UnityMessageProto()
+        message.header.status = 200
+        init = message.unity_output.rl_initialization_output
+        init.name = "AcademySingleton"
+        init.communication_version = COMMUNICATION_VERSION
+        init.package_version = PACKAGE_VERSION
+        caps = init.capabilities
+        caps.baseRLCapabilities = True
+        caps.concatenatedPngObservations = True
+        caps.compressedChannelMapping = True
+        caps.hybridActions = True
+        caps.trainingAnalytics = True
+        caps.variableLengthObservation = True
+        caps.multiAgentGroups = True
+        return message
+
+    def _agents_message(self, infos: list[AgentInfoProto]) -> UnityMessageProto:
+        message = UnityMessageProto()
+        message.header.status = 200
+        output = message.unity_output
+        output.rl_output.agentInfos[BEHAVIOR_NAME].value.extend(infos)
+        if not self.sent_brain:  # the first message with agents says what they are
+            brain = output.rl_initialization_output.brain_parameters.add()
+            brain.brain_name = BEHAVIOR_NAME
+            brain.is_training = True
+            brain.action_spec.num_continuous_actions = ACT_DIM
+            self.sent_brain = True
+        return message
+
+    def _info(self, arm: int, obs: np.ndarray, reward: float, done: bool) -> AgentInfoProto:
+        info = AgentInfoProto(reward=reward, done=done, max_step_reached=done, id=self.ids[arm])
+        observation = ObservationProto(
+            shape=[len(obs)],
+            compression_type=NONE,
+            dimension_properties=[1],  # DimensionProperty.NONE
+            observation_type=0,  # ObservationType.DEFAULT
+            name=f"VectorSensor_size{len(obs)}",
+        )
+        observation.float_data.data.extend(obs.tolist())
+        info.observations.append(observation)
+        return info
+
+    # -- the simulation --------------------------------------------------------------------
+
+    def _reset(self) -> list[AgentInfoProto]:
+        """OnEpisodeBegin for every arm: the environment parameters are read now."""
+        seed, self.seed = self.seed, None  # the trainer's seed seeds the first episode only
+        self.obs = self.env.reset(seed=seed, options=dict(self.parameters.values))
+        return [self._info(a, self.obs[a], 0.0, False) for a in range(len(self.ids))]
+
+    def _step(self, rl_input) -> list[AgentInfoProto]:
+        actions_proto = rl_input.agent_actions[BEHAVIOR_NAME].value
+        actions = np.zeros((len(self.ids), ACT_DIM), dtype=np.float32)
+        for a, action in enumerate(actions_proto):  # in the order of the infos sent
+            actions[a] = np.asarray(action.continuous_actions, dtype=np.float32)
+        step = self.env.step(actions)
+        self.obs = step.obs
+        if not step.truncated.any():
+            return [self._info(a, step.obs[a], float(step.reward[a]), False)
+                    for a in range(len(self.ids))]  # fmt: skip
+        # Max step: each arm's terminal step, and (as Unity restarts the agents at once) the
+        # first decision of its next episode, in the same message.
+        infos = [
+            self._info(a, step.obs[a], float(step.reward[a]), True) for a in range(len(self.ids))
+        ]
+        return infos + self._reset()
+
+
+def install(directory: Path) -> Path:
+    """Lay down an executable ``Reacher.x86_64`` in ``directory`` that starts this build."""
+    directory.mkdir(parents=True, exist_ok=True)
+    target = directory / "Reacher.x86_64"
+    target.write_text(
+        "#!/bin/sh\n"
+        "# The reacher-agent stand-in build: launch it as a Unity Reacher build.\n"
+        f'exec {shlex.quote(sys.executable)} -m unity_env.standin_build "$@"\n'
+    )
+    target.chmod(target.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    return target
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="reacher-standin-build",
+        description="A stand-in Unity Reacher build (MuJoCo physics, the ML-Agents protocol).",
+    )
+    parser.add_argument("--mlagents-port", type=int, help="the trainer's port (Unity's flag)")
+    parser.add_argument("-logFile", "-logfile", dest="log_file", help="where to write the log")
+    parser.add_argument("-nographics", action="store_true", help="accepted; always headless")
+    parser.add_argument("-batchmode", action="store_true", help="accepted; always batch")
+    parser.add_argument("--num-arms", type=int, default=20, help="arms in the scene (20)")
+    parser.add_argument(
+        "--install",
+        type=Path,
+        metavar="DIR",
+        help="write DIR/Reacher.x86_64, an executable that starts this build",
+    )
+    # A Unity player ignores command-line arguments it does not know; so does this one.
+    args, unknown = parser.parse_known_args(argv)
+    args.unknown = unknown
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.install is not None:
+        print(install(args.install))
+        return 0
+    if args.mlagents_port is None:
+        print("error: --mlagents-port is required (UnityEnvironment passes it)", file=sys.stderr)
+        return 2
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if args.log_file:
+        Path(args.log_file).parent.mkdir(parents=True, exist_ok=True)
+        handlers = [logging.FileHandler(args.log_file)]
+    logging.basicConfig(level=logging.INFO, handlers=handlers,
+                        format="%(asctime)s %(name)s: %(message)s")  # fmt: skip
+    log.info("reacher stand-in build, pid %d, args %s", os.getpid(), sys.argv[1:])
+    if args.unknown:
+        log.info("ignored arguments: %s", args.unknown)
+    return StandinPlayer(args.mlagents_port, args.num_arms).run()
+
+
+def entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    entry()
