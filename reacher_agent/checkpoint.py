@@ -103,3 +103,24 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
 def replay_file(checkpoint: Path) -> Path | None:
     path = Path(checkpoint) / REPLAY_FILE
     return path if path.exists() else None
+
+
+def find_checkpoint(target: Path) -> tuple[Path, Path]:
+    """``(checkpoint folder, config.yaml)`` for a run folder (its last checkpoint) or a
+    checkpoint folder (``<run>/checkpoints/episode-NNNNNN``)."""
+    target = Path(target)
+    if not target.exists():
+        raise FileNotFoundError(f"{target} does not exist")
+    if (target / STATE_FILE).exists():
+        run_dir = target.parent.parent
+        checkpoint = target
+    else:
+        run_dir = target
+        found = list_checkpoints(target / "checkpoints")
+        if not found:
+            raise FileNotFoundError(f"{target} is neither a checkpoint nor a run with checkpoints")
+        checkpoint = found[-1]
+    config = run_dir / "config.yaml"
+    if not config.exists():
+        raise FileNotFoundError(f"{config} is missing: cannot tell how the policy was trained")
+    return checkpoint, config

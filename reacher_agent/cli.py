@@ -1,5 +1,5 @@
 """Command lines: ``reacher-train`` and ``reacher-eval``. Parses arguments, builds a config,
-calls into :mod:`reacher_agent.train` or :mod:`reacher_agent.evaluation`; builds nothing else.
+calls into :mod:`reacher_agent.train`; builds nothing else.
 
 Flags follow ``mlagents-learn``. A flag that is not given leaves the configuration's value alone
 (the defaults live in the configuration, not in the parser).
@@ -145,7 +145,9 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
 
 def train_main(argv: Sequence[str] | None = None) -> int:
     args = train_parser().parse_args(argv)
-    from reacher_agent.train import RunError, prepare_run, train  # torch loads here, not for --help
+    # torch loads here, not for --help
+    from reacher_agent.run import RunError, prepare_run
+    from reacher_agent.train import train
     from unity_env.unity import UnityBuildError
 
     try:
@@ -201,7 +203,8 @@ def eval_parser() -> argparse.ArgumentParser:
 
 def eval_main(argv: Sequence[str] | None = None) -> int:
     args = eval_parser().parse_args(argv)
-    from reacher_agent.evaluation import evaluate_checkpoint, find_checkpoint
+    from reacher_agent.checkpoint import find_checkpoint
+    from reacher_agent.train import evaluate_checkpoint
     from unity_env.unity import UnityBuildError
 
     if args.episodes < 1:

@@ -9,10 +9,7 @@ episodes, keeps the results folder the way ``mlagents-learn`` users expect::
 
 from __future__ import annotations
 
-import shutil
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,55 +20,23 @@ from reacher_agent import checkpoint as ckpt
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler, RoundResult, Scored, split_voters
 from reacher_agent.ddpg import Learner, NoisyPolicy, OUNoise, ReplayBuffer
-from reacher_agent.evaluation import evaluate_candidates, plan_evaluation
+from reacher_agent.evaluation import evaluate, evaluate_candidates, plan_evaluation
 from reacher_agent.loop import EpisodeResult, Learning, UpdateSchedule, run_episode
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
 from reacher_agent.metrics.jsonl import JsonlSink, truncate_lines
+from reacher_agent.run import (
+    LineCounter,
+    Progress,
+    RunError,
+    RunPaths,
+    TrainSummary,
+    episode_seed,
+    eval_seed,
+    exploration_sigma,
+)
 from unity_env import make_env
 from unity_env.arms import ArmsEnv, EnvironmentCrashed
-
-
-class RunError(RuntimeError):
-    """A run that cannot start as asked; the message says what to do instead."""
-
-
-@dataclass(frozen=True)
-class RunPaths:
-    root: Path
-
-    @property
-    def config(self) -> Path:
-        return self.root / "config.yaml"
-
-    @property
-    def metrics(self) -> Path:
-        return self.root / "metrics.jsonl"
-
-    @property
-    def checkpoints(self) -> Path:
-        return self.root / "checkpoints"
-
-
-def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
-    """The run's folder, checked against ``--resume`` and ``--force``."""
-    paths = RunPaths(Path(results_dir) / run_id)
-    has_data = paths.metrics.exists() or paths.checkpoints.exists()
-    if resume:
-        if not ckpt.list_checkpoints(paths.checkpoints):
-            raise RunError(
-                f"nothing to resume: {paths.root} has no checkpoint. "
-                f"Start it without --resume (add --force to overwrite what is there)."
-            )
-    elif has_data:
-        if not force:
-            raise RunError(
-                f"previous data from run {run_id!r} was found in {paths.root}. "
-                f"Use --resume to continue it, --force to overwrite it, or another --run-id."
-            )
-        shutil.rmtree(paths.root)
-    paths.root.mkdir(parents=True, exist_ok=True)
-    return paths
 
 
 def resolve_device(name: str) -> torch.device:
@@ -81,23 +46,6 @@ def resolve_device(name: str) -> torch.device:
     if device.type == "cuda" and not torch.cuda.is_available():
         raise RunError(f"device {name!r} asked for, but CUDA is not available; use --device cpu")
     return device
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The environment seed of episode ``episode`` (1-based): a pure function of the run seed,
-    so a resumed run replays the same goals without saving the environment's RNG."""
-    return int(np.random.SeedSequence([seed, 3, episode]).generate_state(1)[0])
-
-
-def exploration_sigma(config: Config, episode: int) -> float:
-    """The OU noise scale of training episode ``episode`` (1-based)."""
-    d = config.ddpg
-    return max(d.ou_sigma_min, d.ou_sigma * d.ou_sigma_decay ** (episode - 1))
-
-
-def eval_seed(seed: int, round_: int, episode: int) -> int:
-    """The environment seed of evaluation episode ``episode`` of profiling round ``round_``."""
-    return int(np.random.SeedSequence([seed, 4, round_, episode]).generate_state(1)[0])
 
 
 def make_profiler(
@@ -156,42 +104,6 @@ def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
     ).arms
 
 
-@dataclass
-class Progress:
-    """Counters that a checkpoint carries over."""
-
-    episode: int = 0  # completed episodes
-    decisions: int = 0
-    wall_time: float = 0.0
-    solved_episode: int | None = None
-    metrics_lines: int = 0
-
-    def __post_init__(self) -> None:
-        self.score_means: list[float] = []
-
-
-@dataclass
-class TrainSummary:
-    paths: RunPaths
-    episodes: int
-    solved_episode: int | None
-    interrupted: bool
-    last_checkpoint: Path | None
-
-
-class _CountingSink:
-    """Counts the lines written to metrics.jsonl, so a checkpoint knows where it stands."""
-
-    def __init__(self, progress: Progress) -> None:
-        self.progress = progress
-
-    def write(self, record: Mapping[str, Any]) -> None:
-        self.progress.metrics_lines += 1
-
-    def close(self) -> None:
-        pass
-
-
 def train(
     config: Config,
     paths: RunPaths,
@@ -247,7 +159,7 @@ def train(
     sinks = Sinks(
         [
             JsonlSink(paths.metrics),
-            _CountingSink(progress),
+            LineCounter(progress),
             console or ConsoleSink(config.train.episodes, progress.episode),
         ]
     )
@@ -475,3 +387,22 @@ def _restore(
     progress.metrics_lines = int(state["metrics_lines"])
     progress.score_means[:] = [float(s) for s in state["score_means"]]
     return latest
+
+
+def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: int) -> np.ndarray:
+    """Per-arm returns ``[episodes, n_arms]`` of a checkpoint's deterministic policy."""
+    state = ckpt.load_checkpoint(checkpoint)
+    env = make_arms_env(config)
+    try:
+        device = resolve_device(config.ddpg.device)
+        learner = Learner(config.ddpg, env.obs_dim, env.act_dim, env.obs_scale, device, seed=0)
+        try:
+            learner.load_state_dict(state["learner"])
+        except (KeyError, RuntimeError) as error:
+            raise ckpt.CheckpointError(
+                f"{checkpoint} does not fit the networks of {checkpoint.parent.parent}/config.yaml "
+                f"({str(error).splitlines()[0]})"
+            ) from None
+        return evaluate(env, learner, episodes, seed)
+    finally:
+        env.close()
