@@ -60,3 +60,12 @@ profiling:               # reward profiling with consensus voting (see the READM
     beta: [2.0, 2.0]
     clip: [0.75, 0.9]
   scope: actor           # actor | actor_critic
+
+rerun:                   # the Rerun dashboard (every mode but off keeps results/<run-id>/<run-id>.rrd)
+  mode: save             # save | spawn | connect | serve | off
+  url: rerun+http://127.0.0.1:9876/proxy   # connect: the viewer to stream to
+  bind: 127.0.0.1        # serve: listen address (0.0.0.0 in a container with published ports)
+  web_port: 9090         # serve: the web viewer
+  grpc_port: 9876        # serve and spawn: the data the viewer reads
+  frames_every: 4        # decisions between 3D frames, in one episode per profiling round
+  recording_id: null     # set when a run starts; a resumed run keeps logging to it

@@ -119,12 +119,25 @@ def train_parser() -> argparse.ArgumentParser:
         metavar="SECTION.KEY=VALUE",
         help="set any config value (repeatable)",
     )
+    parser.add_argument(
+        "--rerun",
+        choices=["save", "spawn", "connect", "serve", "off"],
+        help="where the Rerun recording goes (rerun.mode, default save: "
+        "results/<run-id>/<run-id>.rrd)",
+    )
+    parser.add_argument("--rerun-url", help="the viewer --rerun connect streams to (rerun.url)")
     add_env_arguments(parser)
     return parser
 
 
 def _flag_overrides(args: argparse.Namespace) -> list[str]:
-    flags = {"train.episodes": args.episodes, "train.seed": args.seed, "ddpg.device": args.device}
+    flags = {
+        "train.episodes": args.episodes,
+        "train.seed": args.seed,
+        "ddpg.device": args.device,
+        "rerun.mode": args.rerun,
+        "rerun.url": args.rerun_url,
+    }
     given = [f"{key}={value}" for key, value in flags.items() if value is not None]
     return given + _env_overrides(args)
 
@@ -167,9 +180,12 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         if summary.solved_episode is not None
         else "not solved"
     )
+    recording = (
+        f", {paths.rerun.name} (open with: rerun {paths.rerun})" if (paths.rerun.exists()) else ""
+    )
     print(
         f"{summary.episodes} episodes, {solved}. Results in {paths.root}: config.yaml, "
-        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name})",
+        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){recording}",
         file=sys.stderr,
     )
     return EXIT_INTERRUPTED if summary.interrupted else EXIT_OK

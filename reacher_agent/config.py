@@ -1,5 +1,5 @@
 """Typed, validated configuration: YAML sections ``env``, ``ddpg``, ``train``, ``checkpoint``,
-``profiling``.
+``profiling``, ``rerun``.
 
 Validation is pydantic's (strict: an unknown key, a wrong type or an out-of-range value is an
 error); :class:`ConfigError` turns its report into lines that name the section and the key.
@@ -162,12 +162,28 @@ class ProfilingConfig(_Section):
     scope: Literal["actor", "actor_critic"] = "actor"
 
 
+Port = Annotated[int, Field(ge=1, le=65535)]
+
+
+class RerunConfig(_Section):
+    """The Rerun dashboard: where the recording goes (every mode but off keeps the .rrd)."""
+
+    mode: Literal["save", "spawn", "connect", "serve", "off"] = "save"
+    url: str = "rerun+http://127.0.0.1:9876/proxy"  # connect: the viewer to stream to
+    bind: str = "127.0.0.1"  # serve: the address to listen on (0.0.0.0 in a container)
+    web_port: Port = 9090  # serve: the web viewer
+    grpc_port: Port = 9876  # serve and spawn: the data the viewer reads
+    frames_every: PositiveInt = 4  # decisions between 3D frames (one episode per round)
+    recording_id: str | None = None  # set at a run's first start; a resumed run keeps it
+
+
 class Config(_Section):
     env: EnvConfig = Field(default_factory=EnvConfig)
     ddpg: DDPGConfig = Field(default_factory=DDPGConfig)
     train: TrainConfig = Field(default_factory=TrainConfig)
     checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
     profiling: ProfilingConfig = Field(default_factory=ProfilingConfig)
+    rerun: RerunConfig = Field(default_factory=RerunConfig)
 
     @model_validator(mode="after")
     def _enough_arms_for_the_voters(self) -> Config:

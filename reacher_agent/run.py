@@ -16,6 +16,7 @@ import numpy as np
 
 from reacher_agent import checkpoint as ckpt
 from reacher_agent.config import Config
+from reacher_agent.metrics.jsonl import VISUAL_ONLY
 
 
 class RunError(RuntimeError):
@@ -37,6 +38,10 @@ class RunPaths:
     @property
     def checkpoints(self) -> Path:
         return self.root / "checkpoints"
+
+    @property
+    def rerun(self) -> Path:
+        return self.root / f"{self.root.name}.rrd"
 
 
 def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
@@ -107,7 +112,8 @@ class LineCounter:
         self.progress = progress
 
     def write(self, record: Mapping[str, Any]) -> None:
-        self.progress.metrics_lines += 1
+        if record.get("event") not in VISUAL_ONLY:
+            self.progress.metrics_lines += 1
 
     def close(self) -> None:
         pass

@@ -9,7 +9,11 @@ episodes, keeps the results folder the way ``mlagents-learn`` users expect::
 
 from __future__ import annotations
 
+import itertools
+import sys
 import time
+import uuid
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +28,7 @@ from reacher_agent.evaluation import evaluate, evaluate_candidates, plan_evaluat
 from reacher_agent.loop import EpisodeResult, Learning, UpdateSchedule, run_episode
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
-from reacher_agent.metrics.jsonl import JsonlSink, truncate_lines
+from reacher_agent.metrics.jsonl import JsonlSink, read_records, truncate_lines
 from reacher_agent.run import (
     LineCounter,
     Progress,
@@ -76,6 +80,46 @@ def make_profiler(
         set_params=learner.load_profiled_parameters,
         evaluate=evaluate,
     )
+
+
+def frame_logger(config: Config, sinks: Sinks, progress: Progress) -> Callable | None:
+    """For the first episode and the one after each profiling round, every ``frames_every``-th
+    observation goes to the sinks as a ``frame`` (the Rerun 3D view draws it)."""
+    episode = progress.episode + 1
+    if config.rerun.mode == "off" or (episode - 1) % config.profiling.every_episodes:
+        return None
+    start, every = progress.decisions, config.rerun.frames_every
+    counter = itertools.count(1)
+
+    def on_step(obs: np.ndarray) -> None:
+        t = next(counter)
+        if t % every == 0:
+            sinks.write({"event": "frame", "episode": episode, "env_step": start + t, "obs": obs})
+
+    return on_step
+
+
+def make_rerun_sink(config: Config, paths: RunPaths, num_arms: int, resume: bool) -> MetricsSink:
+    """The Rerun dashboard; a resumed run logs its history again into the same recording."""
+    from reacher_agent.metrics.rerun_sink import RerunSink  # rerun loads only when used
+
+    r = config.rerun
+    history = read_records(paths.metrics) if resume and paths.metrics.exists() else []
+    sink = RerunSink(
+        r.mode,
+        recording_id=r.recording_id or paths.root.name,
+        num_arms=num_arms,
+        path=paths.rerun,
+        url=r.url,
+        bind=r.bind,
+        web_port=r.web_port,
+        grpc_port=r.grpc_port,
+        goal_radius=0.5 * config.env.params["goal_size"],
+        history=history,
+    )
+    if sink.viewer_url:
+        print(f"Rerun web viewer: {sink.viewer_url}", file=sys.stderr, flush=True)
+    return sink
 
 
 def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
@@ -154,15 +198,15 @@ def train(
     if resume:
         restored = _restore(paths, learner, noise, learning, progress, profiler)
         truncate_lines(paths.metrics, progress.metrics_lines)
+    if config.rerun.mode != "off" and config.rerun.recording_id is None:
+        config.rerun.recording_id = f"{paths.root.name}-{uuid.uuid4().hex[:12]}"
     write_config(config, paths.config)
 
-    sinks = Sinks(
-        [
-            JsonlSink(paths.metrics),
-            LineCounter(progress),
-            console or ConsoleSink(config.train.episodes, progress.episode),
-        ]
-    )
+    sink_list: list[MetricsSink] = [JsonlSink(paths.metrics), LineCounter(progress)]
+    if config.rerun.mode != "off":
+        sink_list.append(make_rerun_sink(config, paths, env.num_arms, resume))
+    sink_list.append(console or ConsoleSink(config.train.episodes, progress.episode))
+    sinks = Sinks(sink_list)
     if resume:
         sinks.write(
             {"event": "note", "message": f"resumed from {restored} (episode {progress.episode})"}
@@ -222,7 +266,11 @@ def train(
             noise.sigma = exploration_sigma(config, progress.episode + 1)
             try:
                 result = run_episode(
-                    env, policy, episode_seed(seed, progress.episode + 1), learning
+                    env,
+                    policy,
+                    episode_seed(seed, progress.episode + 1),
+                    learning,
+                    on_step=frame_logger(config, sinks, progress),
                 )
             except EnvironmentCrashed as error:
                 recover(error, f"playing episode {progress.episode + 1} again")

@@ -1,5 +1,8 @@
 """Metrics sinks. Each has one face, ``write(record)`` with ``record["event"]`` naming what it
-is (``episode``, ``solved``, ``checkpoint``, ...), and ``close()``; :class:`Sinks` fans out."""
+is (``episode``, ``solved``, ``checkpoint``, ...), and ``close()``; :class:`Sinks` fans out.
+
+``frame`` records carry the arms' observations (an array) for visual sinks; the others skip
+them."""
 
 from __future__ import annotations
 

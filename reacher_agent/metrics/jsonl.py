@@ -7,6 +7,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+VISUAL_ONLY = ("frame",)  # records that carry arrays for drawing, not metrics
+
 
 class JsonlSink:
     """Appends each record as a line of JSON to ``path`` and flushes it."""
@@ -16,6 +18,8 @@ class JsonlSink:
         self._file = open(self.path, "a", encoding="utf-8")
 
     def write(self, record: Mapping[str, Any]) -> None:
+        if record.get("event") in VISUAL_ONLY:
+            return
         self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
         self._file.flush()
 

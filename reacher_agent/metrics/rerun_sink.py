@@ -1,0 +1,253 @@
+"""Rerun: return curves, profiling decisions, learning, throughput and the arms in 3D.
+
+The only module that imports ``rerun``. It is a metrics sink like the others
+(``write(record)``), so the training loop does not know Rerun exists. Sinks:
+
+- ``save``: ``results/<run-id>/<run-id>.rrd``, to open later with ``rerun FILE``;
+- ``spawn``: also a local viewer;
+- ``connect``: also a viewer elsewhere, at ``rerun.url`` (``rerun+http://HOST:9876/proxy``);
+- ``serve``: also hosts the web viewer (``rerun.web_port``) and its data (``rerun.grpc_port``)
+  on ``rerun.bind`` (loopback by default; ``0.0.0.0`` in a container with published ports).
+
+The default blueprint is sent with the recording. Time lines: ``episode`` and ``env_step``.
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+APPLICATION_ID = "reacher-agent"
+CANDIDATE_COLORS = {"old": [150, 150, 150], "new": [66, 133, 244], "mix": [244, 160, 0]}
+ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
+UPPER_CENTRE_TO_ELBOW = 3.0
+SHOULDER_TO_UPPER_CENTRE = 4.02
+LOWER_CENTRE_TO_HAND = 3.0
+HAND_RADIUS = 1.0
+
+
+def _start_web_viewer(bind: str, grpc_port: int, web_port: int) -> subprocess.Popen:
+    """The Rerun CLI from the wheel, hosting the web viewer and its gRPC data server on
+    ``bind`` (the SDK's own ``serve_grpc`` always listens on every interface)."""
+    exe = Path(sys.executable).parent / "rerun"
+    cmd = [str(exe) if exe.exists() else "rerun", "--serve-web", "--bind", bind,
+           "--port", str(grpc_port), "--web-viewer-port", str(web_port)]  # fmt: skip
+    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise RuntimeError(
+                f"the Rerun web viewer could not start on {bind}:{web_port}/{grpc_port} "
+                f"(exit code {server.returncode}); are the ports free? (rerun.web_port, "
+                f"rerun.grpc_port)"
+            )
+        try:
+            with socket.create_connection((host, grpc_port), timeout=0.5):
+                return server
+        except OSError:
+            time.sleep(0.1)
+    server.terminate()
+    raise RuntimeError(f"the Rerun web viewer did not come up on {bind}:{grpc_port} in 30 s")
+
+
+def blueprint(num_arms: int) -> rrb.Blueprint:
+    """What a user sees first: returns, per-arm returns, profiling, learning, throughput, the
+    arms in 3D."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/returns", name="Returns"),
+                rrb.TimeSeriesView(origin="/profiling", name="Profiling rounds"),
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin="/learning", name="Learning"),
+                    rrb.TimeSeriesView(origin="/throughput", name="Throughput"),
+                ),
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/arm_returns", name=f"Per-arm returns ({num_arms})"),
+                rrb.Spatial3DView(origin="/scene", name="Arms"),
+                rrb.TextLogView(origin="/events", name="Events"),
+            ),
+        ),
+        collapse_panels=True,
+    )
+
+
+def _rotate_y_axis(quat_xyzw: np.ndarray) -> np.ndarray:
+    x, y, z, w = quat_xyzw.T
+    return np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], axis=1)
+
+
+def arm_geometry(obs: np.ndarray) -> dict[str, np.ndarray]:
+    """Shoulder, elbow, hand and goal ``[n_arms, 3]`` (relative to each root) from the 33
+    observations alone, so a Unity build is drawn as the stand-in is."""
+    obs = np.asarray(obs, dtype=np.float64)[:, :33]
+    upper_dir = _rotate_y_axis(obs[:, 3:7])
+    lower_dir = _rotate_y_axis(obs[:, 16:20])
+    return {
+        "shoulder": obs[:, 0:3] - SHOULDER_TO_UPPER_CENTRE * upper_dir,
+        "elbow": obs[:, 0:3] + UPPER_CENTRE_TO_ELBOW * upper_dir,
+        "hand": obs[:, 13:16] + LOWER_CENTRE_TO_HAND * lower_dir,
+        "goal": obs[:, 26:29],
+    }
+
+
+def layout(num_arms: int) -> np.ndarray:
+    """Where arm ``i`` is drawn: a square grid in the x-z plane."""
+    side = int(np.ceil(np.sqrt(num_arms)))
+    i = np.arange(num_arms)
+    return np.stack([(i % side) * ARM_SPACING, np.zeros(num_arms), (i // side) * ARM_SPACING], 1)
+
+
+class RerunSink:
+    """Streams the training records to Rerun; every mode also keeps the ``.rrd`` file.
+
+    Args:
+        mode: ``save``, ``spawn``, ``connect`` or ``serve``.
+        recording_id: the recording's id; a resumed run passes the same one.
+        num_arms: arms in the environment (names of the per-arm series).
+        path: the ``.rrd`` file.
+        url: the viewer to stream to (``connect``).
+        bind: the address ``serve`` listens on (loopback unless told otherwise).
+        web_port, grpc_port: the ports ``serve`` opens (``spawn`` uses ``grpc_port``).
+        goal_radius: drawn size of the goals.
+        history: records already in metrics.jsonl (a resumed run logs them again, so that the
+            recording holds the whole run).
+    """
+
+    def __init__(
+        self,
+        mode: str,
+        recording_id: str,
+        num_arms: int,
+        path: Path,
+        url: str | None = None,
+        bind: str = "127.0.0.1",
+        web_port: int = 9090,
+        grpc_port: int = 9876,
+        goal_radius: float = 2.5,
+        history: Iterable[Mapping[str, Any]] = (),
+    ) -> None:
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+        self.num_arms = num_arms
+        self.goal_radius = goal_radius
+        self.origins = layout(num_arms)
+        self.viewer_url: str | None = None
+        self._server: subprocess.Popen | None = None
+        sinks: list[Any] = [rr.FileSink(str(path))]
+        if mode == "spawn":
+            rr.spawn(port=grpc_port, connect=False)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+        elif mode == "connect":
+            sinks.append(rr.GrpcSink(url))
+        elif mode == "serve":
+            self._server = _start_web_viewer(bind, grpc_port, web_port)
+            host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+            data = f"rerun+http://{host}:{grpc_port}/proxy"
+            sinks.append(rr.GrpcSink(data))
+            self.viewer_url = f"http://{host}:{web_port}/?url={quote(data, safe='')}"
+        elif mode != "save":
+            raise ValueError(f"unknown rerun mode {mode!r}")
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint(num_arms))
+        self._static_styles()
+        for record in history:
+            self.write(record)
+
+    def _static_styles(self) -> None:
+        log = self.rec.log
+        log("returns/episode_mean", rr.SeriesLines(names="episode mean", colors=[66, 133, 244]),
+            static=True)  # fmt: skip
+        log("returns/avg100", rr.SeriesLines(names="trailing-100 mean", colors=[15, 157, 88],
+                                             widths=2.5), static=True)  # fmt: skip
+        log("returns/solved", rr.SeriesLines(names="solved (30)", colors=[219, 68, 55]),
+            static=True)  # fmt: skip
+        names = [f"arm {i}" for i in range(self.num_arms)]
+        log("arm_returns", rr.SeriesLines(names=names), static=True)
+        for name, color in CANDIDATE_COLORS.items():
+            log(f"profiling/score/{name}",
+                rr.SeriesPoints(names=name, colors=color, marker_sizes=4), static=True)  # fmt: skip
+            log(f"profiling/ballots/{name}", rr.SeriesLines(names=f"ballots {name}", colors=color),
+                static=True)  # fmt: skip
+        log("profiling/winner", rr.SeriesPoints(names="winner", colors=[0, 0, 0], markers="cross",
+                                                marker_sizes=8), static=True)  # fmt: skip
+        for key in ("critic_loss", "actor_loss", "q"):
+            log(f"learning/{key}", rr.SeriesLines(names=key), static=True)
+
+    # -- the sink face -----------------------------------------------------------------------
+
+    def write(self, record: Mapping[str, Any]) -> None:
+        event = record.get("event")
+        if event == "episode":
+            self._episode(record)
+        elif event == "profiling":
+            self._profiling(record)
+        elif event == "frame":
+            self._frame(record)
+        elif "message" in record:
+            if "episode" in record:
+                self.rec.set_time("episode", sequence=int(record["episode"]))
+            level = rr.TextLogLevel.WARN if event == "interrupted" else rr.TextLogLevel.INFO
+            self.rec.log("events", rr.TextLog(str(record["message"]), level=level))
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()
+        if self._server is not None:
+            self._server.terminate()
+            self._server.wait(timeout=10)
+
+    # -- records -----------------------------------------------------------------------------
+
+    def _at(self, episode: int, env_step: int) -> None:
+        self.rec.set_time("episode", sequence=episode)
+        self.rec.set_time("env_step", sequence=env_step)
+
+    def _episode(self, r: Mapping[str, Any]) -> None:
+        self._at(int(r["episode"]), int(r["env_steps"]))
+        log = self.rec.log
+        log("returns/episode_mean", rr.Scalars(r["score_mean"]))
+        log("returns/avg100", rr.Scalars(r["score_avg100"]))
+        log("returns/solved", rr.Scalars(30.0))
+        log("arm_returns", rr.Scalars(np.asarray(r["scores"], dtype=np.float64)))
+        for key, value in r.get("losses", {}).items():
+            log(f"learning/{key}", rr.Scalars(value))
+        seconds = max(r["episode_time"], 1e-9)
+        log("throughput/decisions_per_s", rr.Scalars(r["decisions"] / seconds))
+        for part, value in r["time"].items():
+            log(f"throughput/seconds/{part}", rr.Scalars(value))
+
+    def _profiling(self, r: Mapping[str, Any]) -> None:
+        self.rec.set_time("episode", sequence=int(r["episode"]))
+        log = self.rec.log
+        overall = {name: float(np.mean(means)) for name, means in r["scores"].items()}
+        for name, value in overall.items():
+            log(f"profiling/score/{name}", rr.Scalars(value))
+            log(f"profiling/ballots/{name}", rr.Scalars(r["ballots"][name]))
+        log("profiling/winner", rr.Scalars(overall[r["winner"]]))
+        log("events", rr.TextLog(str(r.get("message", f"winner {r['winner']}"))))
+
+    def _frame(self, r: Mapping[str, Any]) -> None:
+        self._at(int(r["episode"]), int(r["env_step"]))
+        g = arm_geometry(r["obs"])
+        origin = self.origins[: len(r["obs"])]
+        strips = np.stack([g["shoulder"], g["elbow"], g["hand"]], axis=1) + origin[:, None, :]
+        log = self.rec.log
+        log("scene/links", rr.LineStrips3D(strips, radii=0.5, colors=[66, 133, 244]))
+        log(
+            "scene/hands",
+            rr.Points3D(g["hand"] + origin, radii=HAND_RADIUS, colors=[240, 240, 240]),
+        )
+        log("scene/goals", rr.Points3D(g["goal"] + origin, radii=self.goal_radius,
+                                       colors=[15, 157, 88, 120]))  # fmt: skip
+        log("scene/anchors", rr.Points3D(origin, radii=0.5, colors=[120, 120, 120]))
