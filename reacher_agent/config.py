@@ -176,6 +176,11 @@ class RerunConfig(_Section):
     frames_every: PositiveInt = 4  # decisions between 3D frames (one episode per round)
     recording_id: str | None = None  # set at a run's first start; a resumed run keeps it
 
+    @field_validator("mode", mode="before")
+    @classmethod
+    def _yaml_off(cls, value: Any) -> Any:
+        return "off" if value is False else value  # YAML 1.1 reads a bare off as false
+
 
 class Config(_Section):
     env: EnvConfig = Field(default_factory=EnvConfig)

@@ -123,6 +123,11 @@ def test_resolved_config_round_trips_through_yaml(tmp_path):
     assert load_config(tmp_path / "config.yaml") == config
 
 
+def test_a_bare_yaml_off_means_off():
+    assert build_config({"rerun": {"mode": False}}).rerun.mode == "off"
+    assert build_config(apply_overrides({}, ["rerun.mode=off"])).rerun.mode == "off"
+
+
 def test_exploration_noise_decays_per_episode_down_to_its_floor():
     from reacher_agent.run import exploration_sigma
 

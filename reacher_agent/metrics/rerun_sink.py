@@ -70,8 +70,11 @@ def blueprint(num_arms: int) -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="/returns", name="Returns"),
                 rrb.TimeSeriesView(origin="/profiling", name="Profiling rounds"),
                 rrb.Horizontal(
-                    rrb.TimeSeriesView(origin="/learning", name="Learning"),
-                    rrb.TimeSeriesView(origin="/throughput", name="Throughput"),
+                    rrb.TimeSeriesView(origin="/learning/critic_loss", name="Critic loss"),
+                    rrb.TimeSeriesView(origin="/learning/actor_loss", name="Actor loss"),
+                    rrb.TimeSeriesView(origin="/learning/q", name="Mean Q"),
+                    rrb.TimeSeriesView(origin="/throughput/decisions_per_s", name="Decisions/s"),
+                    rrb.TimeSeriesView(origin="/throughput/seconds", name="Seconds per episode"),
                 ),
             ),
             rrb.Vertical(
@@ -166,8 +169,8 @@ class RerunSink:
 
     def _static_styles(self) -> None:
         log = self.rec.log
-        log("returns/episode_mean", rr.SeriesLines(names="episode mean", colors=[66, 133, 244]),
-            static=True)  # fmt: skip
+        log("returns/episode_mean", rr.SeriesLines(names="episode mean", colors=[66, 133, 244],
+                                                   widths=2.0), static=True)  # fmt: skip
         log("returns/avg100", rr.SeriesLines(names="trailing-100 mean", colors=[15, 157, 88],
                                              widths=2.5), static=True)  # fmt: skip
         log("returns/solved", rr.SeriesLines(names="solved (30)", colors=[219, 68, 55]),
@@ -183,6 +186,9 @@ class RerunSink:
                                                 marker_sizes=8), static=True)  # fmt: skip
         for key in ("critic_loss", "actor_loss", "q"):
             log(f"learning/{key}", rr.SeriesLines(names=key), static=True)
+        for part, color in (("env", [66, 133, 244]), ("act", [244, 160, 0]),
+                            ("learn", [219, 68, 55])):  # fmt: skip
+            log(f"throughput/seconds/{part}", rr.SeriesLines(names=part, colors=color), static=True)
 
     # -- the sink face -----------------------------------------------------------------------
 
@@ -235,6 +241,7 @@ class RerunSink:
             log(f"profiling/score/{name}", rr.Scalars(value))
             log(f"profiling/ballots/{name}", rr.Scalars(r["ballots"][name]))
         log("profiling/winner", rr.Scalars(overall[r["winner"]]))
+        log("profiling/decision", rr.TextLog(str(r["winner"])))
         log("events", rr.TextLog(str(r.get("message", f"winner {r['winner']}"))))
 
     def _frame(self, r: Mapping[str, Any]) -> None:
