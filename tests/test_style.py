@@ -28,6 +28,11 @@ def test_ruff_format_is_clean():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
+def test_dockerfile_passes_hadolint():
+    result = run("hadolint", "Dockerfile")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
 def test_import_contracts_hold():
     result = run("lint-imports")
     assert result.returncode == 0, result.stdout + result.stderr

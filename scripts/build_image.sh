@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Build the Docker image without a Docker engine or an image registry, then train one episode
+# inside it. What works on machines like this one (shared/reference/unity-reacher.md, 6):
+#   - podman/buildah from Debian, building with --isolation chroot and the vfs storage driver;
+#   - a base image made locally: debootstrap a minimal bookworm with Python 3.11, podman import;
+#   - a wheelhouse built on the host (scripts/make_wheelhouse.sh), so the build downloads
+#     nothing; running with `buildah run --isolation chroot` (podman run fails on rlimits here).
+#
+#   scripts/build_image.sh            # prints the log, the image size and the date at the end
+#
+# Env: IMAGE (default localhost/reacher-agent:latest), BASE (localhost/reacher-base:bookworm).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+IMAGE=${IMAGE:-localhost/reacher-agent:latest}
+BASE=${BASE:-localhost/reacher-base:bookworm}
+STORE=(--storage-driver vfs)
+PODMAN=(podman "${STORE[@]}" --cgroup-manager cgroupfs --events-backend file)
+MIRROR=${MIRROR:-http://deb.debian.org/debian}
+
+need() { command -v "$1" >/dev/null || MISSING+=" $2"; }
+MISSING=""
+need podman podman; need buildah buildah; need debootstrap debootstrap
+if [ -n "$MISSING" ]; then
+  echo "== installing$MISSING"
+  apt-get install -y -q $MISSING >/dev/null || { apt-get update -q && apt-get install -y -q $MISSING >/dev/null; }
+fi
+
+if ! "${PODMAN[@]}" image exists "$BASE"; then
+  echo "== base image $BASE: debootstrap bookworm (minbase) with python3, python3-venv"
+  ROOTFS=$(mktemp -d)
+  debootstrap --variant=minbase --include=python3,python3-venv,ca-certificates \
+    bookworm "$ROOTFS" "$MIRROR" >/dev/null
+  tar -C "$ROOTFS" -c . | "${PODMAN[@]}" import --change 'CMD ["/bin/bash"]' - "$BASE" >/dev/null
+  rm -rf "$ROOTFS"
+fi
+
+if [ ! -d wheelhouse ] || [ -z "$(ls -A wheelhouse)" ]; then
+  scripts/make_wheelhouse.sh
+fi
+
+echo "== podman build $IMAGE (no network needed: WHEELHOUSE=wheelhouse)"
+START=$(date +%s)
+"${PODMAN[@]}" build --isolation chroot --network host \
+  --build-arg BASE_IMAGE="$BASE" --build-arg WHEELHOUSE=wheelhouse \
+  -t "$IMAGE" . 2>&1 | grep -E '^(STEP|COMMIT|Successfully)' || true
+"${PODMAN[@]}" image exists "$IMAGE"
+echo "== built in $(( $(date +%s) - START )) s"
+
+echo "== one training episode inside the image (the entrypoint's command, as docker run would)"
+RESULTS=$(mktemp -d)
+chmod 777 "$RESULTS"
+CTR=$(buildah "${STORE[@]}" from "$IMAGE")
+trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
+buildah "${STORE[@]}" run --isolation chroot --user 1000:1000 \
+  --volume "$RESULTS:/results:rw" "$CTR" -- \
+  reacher-train --results-dir /results --run-id docker --episodes 1 \
+  --set train.torch_threads=2
+ls -l "$RESULTS/docker"
+grep -c '"event":"episode"' "$RESULTS/docker/metrics.jsonl"
+
+SIZE=$("${PODMAN[@]}" image inspect --format '{{.Size}}' "$IMAGE")
+echo "== image $IMAGE: $(( SIZE / 1000000 )) MB; $(date -u '+%Y-%m-%d %H:%M UTC')"
