@@ -25,7 +25,7 @@ ddpg:
   reward_scale: 1.0      # the learner trains on reward * reward_scale
   batch_size: 128
   buffer_size: 1000000
-  learning_starts: 1000  # transitions stored before the first update
+  learning_starts: 20000 # transitions before the first update; until then random actions
   update_every: 1        # decisions between update rounds ...
   gradient_steps: 1      # ... and gradient steps per round: 1 per decision of 20 arms
   ou_theta: 0.15

@@ -85,7 +85,9 @@ class DDPGConfig(_Section):
     reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
     batch_size: PositiveInt = 128
     buffer_size: PositiveInt = 1_000_000
-    learning_starts: NonNegativeInt = 1000  # transitions in the replay before updates begin
+    # Transitions in the replay before updates begin; until then whole episodes are played
+    # with uniformly random actions (TD3's and CleanRL's warm-up). 20000: one 20-arm episode.
+    learning_starts: NonNegativeInt = 20_000
     update_every: PositiveInt = 1  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     ou_theta: NonNegativeFloat = 0.15

@@ -178,7 +178,7 @@ def train(
         config.ddpg.ou_sigma,
         np.random.default_rng([seed, 1]),
     )
-    policy = NoisyPolicy(learner, noise)
+    policy = NoisyPolicy(learner, noise, np.random.default_rng([seed, 6]))
     replay = ReplayBuffer(config.ddpg.buffer_size, env.obs_dim, env.act_dim)
     learning = Learning(
         learner=learner,
@@ -196,7 +196,7 @@ def train(
 
     progress = Progress()
     if resume:
-        restored = _restore(paths, learner, noise, learning, progress, profiler)
+        restored = _restore(paths, learner, policy, learning, progress, profiler)
         truncate_lines(paths.metrics, progress.metrics_lines)
     if config.rerun.mode != "off" and config.rerun.recording_id is None:
         config.rerun.recording_id = f"{paths.root.name}-{uuid.uuid4().hex[:12]}"
@@ -227,7 +227,7 @@ def train(
             last_checkpoint = ckpt.save_checkpoint(
                 paths.checkpoints,
                 progress.episode,
-                _state(config, learner, noise, learning, progress, profiler),
+                _state(config, learner, policy, learning, progress, profiler),
                 replay if config.checkpoint.save_replay else None,
                 config.checkpoint.keep_last,
             )
@@ -264,6 +264,7 @@ def train(
                 break
             started = time.perf_counter()
             noise.sigma = exploration_sigma(config, progress.episode + 1)
+            policy.uniform = len(replay) < config.ddpg.learning_starts  # the warm-up
             try:
                 result = run_episode(
                     env,
@@ -380,7 +381,7 @@ def _report_round(sinks: Sinks, config: Config, r: RoundResult) -> None:
 def _state(
     config: Config,
     learner: Learner,
-    noise: OUNoise,
+    policy: NoisyPolicy,
     learning: Learning,
     progress: Progress,
     profiler: RewardProfiler,
@@ -389,7 +390,8 @@ def _state(
         "profiler": profiler.state_dict(),
         "config": config.to_dict(),
         "learner": learner.state_dict(),
-        "noise": noise.state_dict(),
+        "noise": policy.noise.state_dict(),
+        "warmup_rng": policy.rng.bit_generator.state,
         "replay_rng": learning.rng.bit_generator.state,
         "decisions_done": learning.decisions_done,
         "episode": progress.episode,
@@ -404,7 +406,7 @@ def _state(
 def _restore(
     paths: RunPaths,
     learner: Learner,
-    noise: OUNoise,
+    policy: NoisyPolicy,
     learning: Learning,
     progress: Progress,
     profiler: RewardProfiler,
@@ -413,7 +415,8 @@ def _restore(
     state = ckpt.load_checkpoint(latest)
     try:
         learner.load_state_dict(state["learner"])
-        noise.load_state_dict(state["noise"])
+        policy.noise.load_state_dict(state["noise"])
+        policy.rng.bit_generator.state = state["warmup_rng"]
         profiler.load_state_dict(state["profiler"])
     except (KeyError, RuntimeError, ValueError) as error:
         raise ckpt.CheckpointError(

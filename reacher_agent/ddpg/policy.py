@@ -15,22 +15,32 @@ class ActsOnArrays(Protocol):
 
 
 class NoisyPolicy:
-    """``clip(actor(obs_i) + noise_i, -1, 1)`` for each arm ``i``.
+    """``clip(actor(obs_i) + noise_i, -1, 1)`` for each arm ``i``; or, while ``uniform`` is
+    set (the warm-up before learning starts), uniformly random actions.
 
     Args:
         learner: anything with ``act(obs [n, obs_dim]) -> actions [n, act_dim]``.
         noise: one noise process per arm; ``None`` acts deterministically (evaluation).
+        rng: draws the warm-up's uniform actions.
     """
 
-    def __init__(self, learner: ActsOnArrays, noise: OUNoise | None) -> None:
+    def __init__(
+        self, learner: ActsOnArrays, noise: OUNoise | None, rng: np.random.Generator | None = None
+    ) -> None:
         self.learner = learner
         self.noise = noise
+        self.rng = rng
+        self.uniform = False
 
     def reset(self) -> None:
         if self.noise is not None:
             self.noise.reset()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if self.uniform:
+            assert self.rng is not None
+            shape = (len(obs), self.noise.state.shape[1] if self.noise else 1)
+            return self.rng.uniform(-1.0, 1.0, size=shape).astype(np.float32)
         actions = self.learner.act(obs)
         if self.noise is None:
             return actions
