@@ -7,6 +7,17 @@ env:
   num_arms: 20
   max_angular_speed: 7.0 # Rigidbody.maxAngularVelocity: 7 in Unity 2018 (Udacity build), 50 today
   goal_height: -1.0      # the goal circle's height: -1 in the Udacity build, 0 in current ML-Agents
+  unity:                 # env.kind unity: a build through mlagents-envs (--unity-binary)
+    binary: null         # the build's executable; null waits for the Unity Editor
+    worker_id: 0
+    base_port: 5005      # the build connects to base_port + worker_id
+    time_scale: 20.0
+    no_graphics: true    # -nographics -batchmode
+    timeout_wait: 60     # seconds for the build to connect or answer
+    max_restarts: 3      # a build that dies is restarted, this many times per run
+    quality_level: null  # engine settings, for builds with graphics
+    width: null
+    height: null
   params:                # the build's EnvironmentParametersChannel keys
     goal_size: 5.0
     goal_speed: 1.0

@@ -51,6 +51,9 @@ class UnityConfig(_Section):
     no_graphics: bool = True  # -nographics -batchmode
     timeout_wait: PositiveInt = 60  # seconds for the build to connect or answer
     max_restarts: NonNegativeInt = 3  # a build that dies is restarted this often per run
+    quality_level: NonNegativeInt | None = None  # engine settings for builds with graphics
+    width: PositiveInt | None = None
+    height: PositiveInt | None = None
 
 
 class EnvConfig(_Section):

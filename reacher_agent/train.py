@@ -138,6 +138,9 @@ def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
             timeout_wait=u.timeout_wait,
             seed=config.train.seed,
             log_folder=log_folder,
+            quality_level=u.quality_level,
+            width=u.width,
+            height=u.height,
         ).arms
     return make_env(
         env.kind,

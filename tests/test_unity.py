@@ -190,3 +190,62 @@ def test_standin_build_without_a_port_says_so():
         [str(BIN / "reacher-standin-build")], capture_output=True, text=True, timeout=60
     )
     assert result.returncode == 2 and "--mlagents-port is required" in result.stderr
+
+
+# -- what the adapter reads from a behavior spec (a fake UnityEnvironment: builds of other
+# shapes than the stand-in's) -----------------------------------------------------------------
+
+
+class FakeUnity:
+    """Test double of UnityEnvironment's spec and steps, for builds we cannot launch here."""
+
+    def __init__(self, specs, n_agents=3):
+        self.behavior_specs = specs
+        self.n = n_agents
+
+    def get_steps(self, name):
+        from mlagents_envs.base_env import DecisionSteps, TerminalSteps
+
+        spec = self.behavior_specs[name]
+        obs = [np.zeros((self.n, *o.shape), np.float32) for o in spec.observation_specs]
+        ids = np.array([7, 3, 5][: self.n], dtype=np.int32)
+        zeros = np.zeros(self.n, np.float32)
+        decision = DecisionSteps(obs, zeros, ids, None, np.zeros(self.n, np.int32), zeros)
+        return decision, TerminalSteps.empty(spec)
+
+
+def spec(obs_sizes, continuous=4, discrete=()):
+    from mlagents_envs.base_env import (
+        ActionSpec,
+        BehaviorSpec,
+        DimensionProperty,
+        ObservationSpec,
+        ObservationType,
+    )
+
+    observations = [
+        ObservationSpec((n,), (DimensionProperty.NONE,), ObservationType.DEFAULT, f"obs{n}")
+        for n in obs_sizes
+    ]
+    return BehaviorSpec(observations, ActionSpec(continuous, tuple(discrete)))
+
+
+def adapter_over(specs):
+    env = UnityReacher.__new__(UnityReacher)  # no launch: only the spec reading is tested
+    env._env = FakeUnity(specs)
+    env._read_spec()
+    return env
+
+
+def test_stacked_observations_size_the_learner_and_arms_are_ordered_by_agent_id():
+    env = adapter_over({"Reacher?team=0": spec([99])})
+    assert (env.obs_dim, env.act_dim, env.num_arms) == (99, 4, 3)
+    assert env.agent_ids == tuple(f"Reacher?team=0?agent_id={i}" for i in (3, 5, 7))
+    assert env.obs_scale.shape == (99,) and env.obs_scale[33] == env.obs_scale[0]
+
+
+def test_several_behaviors_or_discrete_actions_are_refused():
+    with pytest.raises(UnityBuildError, match="2 behaviors .*the Reacher has exactly one"):
+        adapter_over({"A?team=0": spec([33]), "B?team=0": spec([33])})
+    with pytest.raises(UnityBuildError, match="0 continuous and 1 discrete actions"):
+        adapter_over({"Reacher?team=0": spec([33], continuous=0, discrete=(3,))})

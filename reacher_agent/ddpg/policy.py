@@ -37,10 +37,9 @@ class NoisyPolicy:
             self.noise.reset()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if self.uniform:
-            assert self.rng is not None
-            shape = (len(obs), self.noise.state.shape[1] if self.noise else 1)
-            return self.rng.uniform(-1.0, 1.0, size=shape).astype(np.float32)
+        if self.uniform:  # the warm-up, a training mode: there is a noise process per arm
+            assert self.rng is not None and self.noise is not None
+            return self.rng.uniform(-1.0, 1.0, size=self.noise.state.shape).astype(np.float32)
         actions = self.learner.act(obs)
         if self.noise is None:
             return actions
