@@ -14,7 +14,8 @@ side.
 Metrics (per variant, over seeds):
 
 - final return: mean training score of the last 10 episodes, mean +- std over seeds;
-- solved: the episode at which the trailing 100-episode mean first reaches 30;
+- solved: the episode at which the trailing 100-episode mean first reaches 30 (None when the
+  budget is shorter), and the episode at which the trailing 10-episode mean first reaches 30;
 - rounds to 0.95 x best: profiling periods until the trailing 10-episode mean first reaches 95%
   of its best (for vanilla, the same periods of episodes);
 - variability reduction: 1 - (variance across seeds of the per-episode score, averaged over the
@@ -82,10 +83,19 @@ def rounds_to_95(scores: np.ndarray, every: int) -> float:
     return first / every
 
 
+def first_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -> int | None:
+    """The episode at which the trailing ``window``-episode mean first reaches ``target``."""
+    smooth = np.convolve(scores, np.ones(window) / window, mode="valid")
+    hits = np.flatnonzero(smooth >= target)
+    return int(hits[0]) + window if hits.size else None
+
+
 def summarize(args: argparse.Namespace) -> dict[str, dict]:
+    # vanilla is the baseline of every comparison, so it is always read
+    variants = ["vanilla", *(v for v in args.variants if v != "vanilla")]
     runs = {
         v: [load(args.results_dir / run_id(v, args.every, s), args.episodes) for s in args.seeds]
-        for v in VARIANTS
+        for v in variants
     }
     half = args.episodes // 2
     base_var = np.var([r["scores"] for r in runs["vanilla"]], axis=0)[half:].mean()
@@ -104,6 +114,7 @@ def summarize(args: argparse.Namespace) -> dict[str, dict]:
             "final_mean": float(np.mean(finals)),
             "final_std": float(np.std(finals)),
             "solved": [solved_episode(r["scores"]) for r in rs],
+            "reached_30": [first_reaching(r["scores"]) for r in rs],
             "rounds_to_95": [round(rounds_to_95(r["scores"], args.every), 2) for r in rs],
             "variability_reduction_pct": float(100 * (1 - var / base_var)),
             "within_run_std": float(np.mean([r["scores"][half:].std() for r in rs])),
@@ -147,6 +158,7 @@ def main() -> None:
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
     parser.add_argument("--set", dest="overrides", action="append", default=[])
     parser.add_argument("--summary-only", action="store_true")
+    parser.add_argument("--runs-only", action="store_true", help="train, print no summary")
     parser.add_argument("--plot", type=Path, help="write a PNG of mean +- std curves")
     args = parser.parse_args()
 
@@ -154,6 +166,8 @@ def main() -> None:
         todo = [(v, s) for v in args.variants for s in args.seeds]
         with ThreadPoolExecutor(args.jobs) as pool:
             list(pool.map(lambda vs: launch(args, *vs), todo))
+    if args.runs_only:
+        return
 
     table = summarize(args)
     print(f"DDPG, 20-arm stand-in, seeds {args.seeds}, {args.episodes} episodes, "
@@ -161,7 +175,8 @@ def main() -> None:
     for variant, row in table.items():
         print(
             f"{variant:13s} final {row['final_mean']:6.2f} +- {row['final_std']:5.2f}  "
-            f"solved {row['solved']}  rounds to 0.95 best {row['rounds_to_95']}  "
+            f"solved {row['solved']}  trailing-10 >= 30 at {row['reached_30']}  "
+            f"rounds to 0.95 best {row['rounds_to_95']}  "
             f"variability reduction {row['variability_reduction_pct']:6.1f}%  "
             f"within-run std {row['within_run_std']:5.2f}  "
             f"overhead {row['overhead_pct']:5.2f}% (wall {row['wall_vs_vanilla_pct']:+5.1f}% "
