@@ -97,15 +97,18 @@ def main() -> None:
             f"{c['drawn_episode_ms']:.1f} ms, close {c['close_ms']:.1f} ms; per training "
             f"episode (frames and a round every 50 episodes) {amortised:.2f} ms"
         )
-        off, on = [], []
+        off_runs, on_runs = [], []
         for i in range(args.pairs):
-            off += run(tmp, f"off{i}", "off")
-            on += run(tmp, f"save{i}", "save")
-        mean_off, mean_on = statistics.mean(off), statistics.mean(on)
+            off_runs.append(statistics.mean(run(tmp, f"off{i}", "off")))
+            on_runs.append(statistics.mean(run(tmp, f"save{i}", "save")))
+        mean_off, mean_on = statistics.mean(off_runs), statistics.mean(on_runs)
+        # the noise: how far apart runs of the same command are (spread of per-run means)
+        spread = 100 * max((max(r) - min(r)) / statistics.mean(r) for r in (off_runs, on_runs))
         print(
             f"episode wall time, side by side: off {mean_off:.2f} s, save (every episode drawn) "
-            f"{mean_on:.2f} s over {len(off)} episodes each ({100 * (mean_on / mean_off - 1):+.1f}%"
-            f", within the run-to-run noise)"
+            f"{mean_on:.2f} s, mean of {args.pairs} runs of 3 episodes each "
+            f"({100 * (mean_on / mean_off - 1):+.1f}%; runs of the same mode differ by up to "
+            f"{spread:.1f}%)"
         )
         print(
             f"logging cost / episode time: {100 * amortised / 1e3 / mean_off:.3f}% with the "
