@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Build the Docker image without a Docker engine or an image registry, then train one episode
+# Build the Docker image without a Docker engine or an image registry, then train two episodes
 # inside it. What works on machines like this one (shared/reference/unity-reacher.md, 6):
 #   - podman/buildah from Debian, building with --isolation chroot and the vfs storage driver;
 #   - a base image made locally: debootstrap a minimal bookworm with Python 3.11, podman import;
@@ -29,6 +29,7 @@ fi
 if ! "${PODMAN[@]}" image exists "$BASE"; then
   echo "== base image $BASE: debootstrap bookworm (minbase) with python3, python3-venv"
   ROOTFS=$(mktemp -d)
+  chmod 755 "$ROOTFS"  # it becomes the image's /: mktemp's 0700 would lock out uid 1000
   debootstrap --variant=minbase --include=python3,python3-venv,ca-certificates \
     bookworm "$ROOTFS" "$MIRROR" >/dev/null
   tar -C "$ROOTFS" -c . | "${PODMAN[@]}" import --change 'CMD ["/bin/bash"]' - "$BASE" >/dev/null
@@ -41,20 +42,26 @@ fi
 
 echo "== podman build $IMAGE (no network needed: WHEELHOUSE=wheelhouse)"
 START=$(date +%s)
-"${PODMAN[@]}" build --isolation chroot --network host \
+# --layers=false: one commit per stage; vfs stores every layer as a full copy (2 GB each here)
+"${PODMAN[@]}" build --isolation chroot --network host --layers=false \
   --build-arg BASE_IMAGE="$BASE" --build-arg WHEELHOUSE=wheelhouse \
   -t "$IMAGE" . 2>&1 | grep -E '^(STEP|COMMIT|Successfully)' || true
 "${PODMAN[@]}" image exists "$IMAGE"
 echo "== built in $(( $(date +%s) - START )) s"
 
-echo "== one training episode inside the image (the entrypoint's command, as docker run would)"
+echo "== image config: $("${PODMAN[@]}" image inspect --format \
+  'entrypoint {{.Config.Entrypoint}} user {{.Config.User}} volumes {{.Config.Volumes}}' "$IMAGE")"
+echo "== two training episodes (a warm-up, then learning) inside the image, as uid 1000"
 RESULTS=$(mktemp -d)
 chmod 777 "$RESULTS"
 CTR=$(buildah "${STORE[@]}" from "$IMAGE")
 trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
+# buildah run lets the image's VOLUME /results shadow a bind mount at /results (docker run -v
+# binds over it), so the host folder goes to /mnt/results and --results-dir (the last one given
+# wins) points there.
 buildah "${STORE[@]}" run --isolation chroot --user 1000:1000 \
-  --volume "$RESULTS:/results:rw" "$CTR" -- \
-  reacher-train --results-dir /results --run-id docker --episodes 1 \
+  --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" -- \
+  reacher-train --results-dir /mnt/results --run-id docker --episodes 2 \
   --set train.torch_threads=2
 ls -l "$RESULTS/docker"
 grep -c '"event":"episode"' "$RESULTS/docker/metrics.jsonl"
