@@ -66,5 +66,14 @@ buildah "${STORE[@]}" run --isolation chroot --user 1000:1000 \
 ls -l "$RESULTS/docker"
 grep -c '"event":"episode"' "$RESULTS/docker/metrics.jsonl"
 
+echo "== one episode on a Unity build through mlagents-envs, headless, inside the image"
+# The stand-in build, installed inside the container (its launcher names the image's Python),
+# in place of a Linux Reacher build mounted at /env.
+buildah "${STORE[@]}" run --isolation chroot --user 1000:1000 \
+  --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" -- sh -c \
+  'reacher-standin-build --install /tmp/env && reacher-train --results-dir /mnt/results \
+   --run-id docker-unity --unity-binary /tmp/env/Reacher.x86_64 --episodes 1'
+ls "$RESULTS/docker-unity"
+
 SIZE=$("${PODMAN[@]}" image inspect --format '{{.Size}}' "$IMAGE")
 echo "== image $IMAGE: $(( SIZE / 1000000 )) MB; $(date -u '+%Y-%m-%d %H:%M UTC')"
