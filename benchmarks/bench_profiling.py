@@ -77,15 +77,20 @@ def solved_episode(scores: np.ndarray, window: int = 100, target: float = 30.0) 
     return None
 
 
+def trailing_mean(scores: np.ndarray, window: int = 10) -> np.ndarray:
+    """Element i is the mean of episodes i+1 .. i+window (so episode i+window ends it)."""
+    return np.convolve(scores, np.ones(window) / window, mode="valid")
+
+
 def rounds_to_95(scores: np.ndarray, every: int) -> float:
-    smooth = np.convolve(scores, np.ones(10) / 10, mode="valid")  # trailing 10-episode mean
+    smooth = trailing_mean(scores)
     first = int(np.argmax(smooth >= 0.95 * smooth.max())) + 10  # episode number
     return first / every
 
 
 def first_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -> int | None:
     """The episode at which the trailing ``window``-episode mean first reaches ``target``."""
-    smooth = np.convolve(scores, np.ones(window) / window, mode="valid")
+    smooth = trailing_mean(scores, window)
     hits = np.flatnonzero(smooth >= target)
     return int(hits[0]) + window if hits.size else None
 
