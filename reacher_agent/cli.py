@@ -67,6 +67,11 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _given(flags: dict[str, object]) -> list[str]:
+    """``--set``-style overrides for the flags the user gave (None: left out)."""
+    return [f"{key}={value}" for key, value in flags.items() if value is not None]
+
+
 def _env_overrides(args: argparse.Namespace) -> list[str]:
     flags = {
         "env.unity.binary": args.unity_binary,
@@ -76,7 +81,7 @@ def _env_overrides(args: argparse.Namespace) -> list[str]:
         "env.unity.no_graphics": args.no_graphics,
         "env.unity.timeout_wait": args.timeout_wait,
     }
-    overrides = [f"{key}={value}" for key, value in flags.items() if value is not None]
+    overrides = _given(flags)
     if args.unity_binary is not None:
         overrides.append("env.kind=unity")
     for item in args.env_params:
@@ -138,8 +143,7 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
         "rerun.mode": args.rerun,
         "rerun.url": args.rerun_url,
     }
-    given = [f"{key}={value}" for key, value in flags.items() if value is not None]
-    return given + _env_overrides(args)
+    return _given(flags) + _env_overrides(args)
 
 
 def resolve_train_config(args: argparse.Namespace) -> Config:
