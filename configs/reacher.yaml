@@ -44,7 +44,7 @@ ddpg:
   ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)
   ou_sigma_min: 0.05
   obs_normalization: fixed  # fixed (the env's typical magnitudes) | running | none
-  policy_delay: 2        # TD3 only
+  policy_delay: 2        # TD3 only: the TD3 paper's values here and below (BENCHMARKS.md)
   target_noise: 0.2      # TD3 only
   target_noise_clip: 0.5 # TD3 only
   device: auto           # auto: CUDA when present, else the CPU
