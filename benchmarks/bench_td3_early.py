@@ -36,6 +36,7 @@ SETTINGS: dict[str, list[str]] = {
     "td3 reward_scale=30": ["ddpg.reward_scale=30"],
     "td3 gamma=0.98": ["ddpg.gamma=0.98"],
     "td3 gamma=0.95": ["ddpg.gamma=0.95"],
+    "td3 gradient_steps=2": ["ddpg.gradient_steps=2"],
 }
 EPISODES = (10, 15, 18, 22)
 
