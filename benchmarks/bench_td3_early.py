@@ -37,6 +37,7 @@ SETTINGS: dict[str, list[str]] = {
     "td3 gamma=0.98": ["ddpg.gamma=0.98"],
     "td3 gamma=0.95": ["ddpg.gamma=0.95"],
     "td3 gradient_steps=2": ["ddpg.gradient_steps=2"],
+    "td3 gradient_steps=4": ["ddpg.gradient_steps=4"],
 }
 EPISODES = (10, 15, 18, 22)
 
