@@ -27,13 +27,14 @@ Metrics (per variant, over seeds):
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from reacher_agent.metrics.jsonl import read_records
 
 VARIANTS = ("vanilla", "lookback", "mixup", "three_points")
 
@@ -59,7 +60,7 @@ def launch(args: argparse.Namespace, variant: str, seed: int) -> None:
 
 
 def load(run_dir: Path, episodes: int) -> dict:
-    records = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    records = read_records(run_dir / "metrics.jsonl")
     eps = [r for r in records if r["event"] == "episode" and r["episode"] <= episodes]
     rounds = [r for r in records if r["event"] == "profiling" and r["episode"] <= episodes]
     if len(eps) < episodes:

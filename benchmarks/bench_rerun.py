@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.metrics.rerun_sink import RerunSink
 from unity_env.standin import StandinReacher
 
@@ -79,8 +79,7 @@ def run(tmp: Path, name: str, mode: str) -> list[float]:
         "profiling.every_episodes=1",  # draws every episode: the worst case
     ]  # fmt: skip
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    lines = (tmp / name / "metrics.jsonl").read_text().splitlines()
-    return [r["episode_time"] for r in map(json.loads, lines) if r["event"] == "episode"]
+    return [r["episode_time"] for r in read_records(tmp / name / "metrics.jsonl", "episode")]
 
 
 def main() -> None:

@@ -4,27 +4,28 @@
     python benchmarks/bench_td3_early.py --summary-only
 
 Every run is ``reacher-train --seed 0 --episodes 22`` with one torch thread, no profiling and
-no Rerun recording, TD3 with one setting changed (``ddpg`` for the DDPG reference). A run
-solves by episode 110 only if it scores well in its first 20-40 episodes (the trailing window is
-100 episodes), so the first 22 tell the settings apart at a fifth of a full run's cost. With one
-thread a run's curve does not depend on what else runs beside it, so ``--jobs`` only changes
-the time. The summary gives the training score at episodes 10, 15, 18 and 22 and the mean Q of
-the first critic on replay batches (divided by ``reward_scale``, so runs compare).
+no Rerun recording: the algorithm the setting's name starts with (``ddpg`` is the reference),
+with the rest of the name changed from the defaults. A run solves by episode 110 only if it
+scores well in its first 20-40 episodes (the trailing window is 100 episodes), so the first 22
+tell the settings apart at a fifth of a full run's cost. With one thread a run's curve does not
+depend on what else runs beside it, so ``--jobs`` only changes the time. The summary gives
+the training score at episodes 10, 15, 18 and 22 and the mean Q of the first critic on replay
+batches (divided by ``reward_scale``, so runs compare).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import yaml
+from reacher_agent.config import load_config
+from reacher_agent.metrics.jsonl import read_records
 
 SETTINGS: dict[str, list[str]] = {
-    "ddpg": ["ddpg.algorithm=ddpg"],
+    "ddpg": [],
     "td3": [],
     "td3 policy_delay=1": ["ddpg.policy_delay=1"],
     "td3 policy_delay=1 target_noise=0": ["ddpg.policy_delay=1", "ddpg.target_noise=0"],
@@ -49,8 +50,8 @@ def run_id(name: str) -> str:
 def launch(args: argparse.Namespace, name: str) -> None:
     exe = Path(sys.executable).parent / "reacher-train"
     settings = [
-        "ddpg.algorithm=td3", "train.torch_threads=1", "profiling.variant=vanilla",
-        "rerun.mode=off", *SETTINGS[name],
+        f"ddpg.algorithm={name.split()[0]}", "train.torch_threads=1",
+        "profiling.variant=vanilla", "rerun.mode=off", *SETTINGS[name],
     ]  # fmt: skip
     cmd = [
         str(exe), "--run-id", run_id(name), "--results-dir", str(args.results_dir),
@@ -62,9 +63,8 @@ def launch(args: argparse.Namespace, name: str) -> None:
 
 
 def summarize(run_dir: Path) -> str:
-    records = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-    scale = yaml.safe_load((run_dir / "config.yaml").read_text())["ddpg"]["reward_scale"]
-    episodes = {r["episode"]: r for r in records if r["event"] == "episode"}
+    scale = load_config(run_dir / "config.yaml").ddpg.reward_scale
+    episodes = {r["episode"]: r for r in read_records(run_dir / "metrics.jsonl", "episode")}
     scores = " ".join(f"{episodes[e]['score_mean']:5.1f}" for e in EPISODES)
     qs = " ".join(f"{episodes[e]['losses']['q'] / scale:6.3f}" for e in (10, 15))
     return f"score at {EPISODES}: {scores}   Q at (10, 15): {qs}"

@@ -12,21 +12,18 @@ from ``metrics.jsonl``.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from reacher_agent.metrics.jsonl import read_records
+
 
 def summarize(run_dir: Path) -> dict:
-    episodes, solved = [], None
-    for line in (run_dir / "metrics.jsonl").read_text().splitlines():
-        record = json.loads(line)
-        if record["event"] == "episode":
-            episodes.append(record)
-        elif record["event"] == "solved":
-            solved = record
+    records = read_records(run_dir / "metrics.jsonl")
+    episodes = [r for r in records if r["event"] == "episode"]
+    solved = next((r for r in records if r["event"] == "solved"), None)
     last = episodes[-1]
     split = {k: sum(e["time"][k] for e in episodes) for k in ("env", "act", "learn")}
     return {

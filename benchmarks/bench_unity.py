@@ -12,7 +12,6 @@ both ways through ``reacher-train`` (same seed, few updates, so the environment 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reacher_agent.metrics.jsonl import read_records
 from unity_env.standin import StandinReacher
 from unity_env.standin_build import install
 from unity_env.unity import UnityReacher
@@ -61,10 +61,7 @@ def training_run(tmp: Path, name: str, extra: list[str]) -> dict[str, float]:
     started = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - started
-    episodes = [
-        r for r in map(json.loads, (tmp / name / "metrics.jsonl").read_text().splitlines())
-        if r["event"] == "episode"
-    ]  # fmt: skip
+    episodes = read_records(tmp / name / "metrics.jsonl", "episode")
     return {
         "wall_s": wall,
         "env_s": sum(r["time"]["env"] for r in episodes),
