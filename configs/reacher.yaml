@@ -11,6 +11,7 @@ env:
     binary: null         # the build's executable; null waits for the Unity Editor
     worker_id: 0
     base_port: 5005      # the build connects to base_port + worker_id
+    bind: localhost      # where the trainer listens: loopback; see the README before changing
     time_scale: 20.0
     no_graphics: true    # -nographics -batchmode
     timeout_wait: 60     # seconds for the build to connect or answer
@@ -55,7 +56,7 @@ train:
   stop_when_solved: true # solved: the mean of the last 100 episode scores reaches solved_score
   solved_score: 30.0
   solved_window: 100
-  torch_threads: 0       # 0: torch's default (all cores)
+  torch_threads: 0       # 0: one per free core, adapting to the load; N: fixed
 
 checkpoint:
   every_episodes: 10

@@ -38,6 +38,12 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
         help="the build connects to base-port + worker-id (env.unity.base_port, default 5005)",
     )
     group.add_argument("--worker-id", type=int, help="env.unity.worker_id (default 0)")
+    group.add_argument(
+        "--unity-bind",
+        metavar="ADDRESS",
+        help="the address to listen on for the build (env.unity.bind, default localhost); "
+        "another one lets anyone who reaches the port pose as the build",
+    )
     group.add_argument("--time-scale", type=float, help="Unity time scale (default 20)")
     graphics = group.add_mutually_exclusive_group()
     graphics.add_argument(
@@ -77,6 +83,7 @@ def _env_overrides(args: argparse.Namespace) -> list[str]:
         "env.unity.binary": args.unity_binary,
         "env.unity.base_port": args.base_port,
         "env.unity.worker_id": args.worker_id,
+        "env.unity.bind": args.unity_bind,
         "env.unity.time_scale": args.time_scale,
         "env.unity.no_graphics": args.no_graphics,
         "env.unity.timeout_wait": args.timeout_wait,

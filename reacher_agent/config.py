@@ -47,6 +47,10 @@ class UnityConfig(_Section):
     binary: str | None = None  # the build's executable; none: wait for the Unity Editor
     worker_id: NonNegativeInt = 0
     base_port: Annotated[int, Field(ge=1024, le=65535)] = 5005  # listens on base_port + id
+    # the address the trainer listens on for the build: loopback. Another address (0.0.0.0, a
+    # LAN address) is for a build on another host, and lets anyone who reaches the port pose
+    # as the build: feed the run observations and rewards, or keep the real build out.
+    bind: str = "localhost"
     time_scale: PositiveFloat = 20.0
     no_graphics: bool = True  # -nographics -batchmode
     timeout_wait: PositiveInt = 60  # seconds for the build to connect or answer
@@ -124,7 +128,9 @@ class TrainConfig(_Section):
     stop_when_solved: bool = True
     solved_score: float = 30.0  # trailing mean of the per-episode mean score over arms
     solved_window: PositiveInt = 100
-    torch_threads: NonNegativeInt = 0  # 0: torch's default (the number of cores)
+    # 0: adapt to the load, one thread per core that other processes leave free (at most
+    # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
+    torch_threads: NonNegativeInt = 0
 
 
 class CheckpointConfig(_Section):

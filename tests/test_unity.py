@@ -162,21 +162,76 @@ def test_reacher_train_on_a_unity_binary(build, tmp_path):
     assert "kind: unity" in (run / "config.yaml").read_text()
 
 
-def test_reacher_train_restarts_a_build_that_dies_and_carries_on(build, tmp_path):
-    # A build that dies 6 s into its first launch, then runs normally: a test double of a
-    # crashing player, around the real stand-in build.
+def dying_build(tmp_path, after_steps):
+    """A test double of a crashing player around the real stand-in build: its first launch
+    dies (exit 1, no goodbye) after ``after_steps`` steps, mid-episode; later launches run
+    normally."""
     marker = tmp_path / "crashed-once"
-    flaky = tmp_path / "Flaky.x86_64"
-    first = f'touch "{marker}"; exec timeout -s KILL 6 "{build}" "$@"'
-    flaky.write_text(f'#!/bin/sh\nif [ ! -e "{marker}" ]; then {first}; fi\nexec "{build}" "$@"\n')
-    flaky.chmod(0o755)
+    script = tmp_path / "Dying.x86_64"
+    script.write_text(
+        f"#!{sys.executable}\n"
+        "import os, sys\n"
+        "from unity_env import standin_build\n"
+        f"if not os.path.exists({str(marker)!r}):\n"
+        f"    open({str(marker)!r}, 'w').close()\n"
+        "    step, steps = standin_build.StandinPlayer._step, [0]\n"
+        "    def dying(self, rl_input):\n"
+        "        steps[0] += 1\n"
+        f"        if steps[0] > {after_steps}:\n"
+        "            os._exit(1)\n"
+        "        return step(self, rl_input)\n"
+        "    standin_build.StandinPlayer._step = dying\n"
+        "sys.exit(standin_build.main())\n"
+    )
+    script.chmod(0o755)
+    return script
+
+
+def test_reacher_train_restarts_a_build_that_dies_and_carries_on(tmp_path):
     result = train(
-        tmp_path, "--run-id", "flaky", "--episodes", "1", "--unity-binary", str(flaky),
+        tmp_path, "--run-id", "flaky", "--episodes", "1",
+        "--unity-binary", str(dying_build(tmp_path, after_steps=300)),
         "--base-port", str(free_port()), "--timeout-wait", "20",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert "environment crashed" in result.stderr and "restarting it (1/3)" in result.stderr
     assert [r["episode"] for r in episodes(tmp_path / "flaky")] == [1]
+
+
+def non_loopback_address():
+    """An IPv4 address of this machine that is not loopback (None if it has none)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))  # TEST-NET-1: nothing is sent, a route is looked up
+            address = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") else address
+
+
+def answers(address, port):
+    try:
+        socket.create_connection((address, port), timeout=2).close()
+        return True
+    except OSError:
+        return False
+
+
+def test_the_trainer_listens_on_loopback_unless_told_otherwise(build):
+    address = non_loopback_address()
+    if address is None:
+        pytest.skip("this machine has no non-loopback IPv4 address")
+    port = free_port()
+    env = UnityReacher(build, base_port=port)
+    try:
+        assert answers("127.0.0.1", port) and not answers(address, port)
+    finally:
+        env.close()
+    wide = UnityReacher(build, base_port=port, bind="0.0.0.0")  # the documented opt-in
+    try:
+        assert answers(address, port)
+    finally:
+        wide.close()
 
 
 def test_reacher_train_with_a_missing_binary_exits_2_with_a_message(tmp_path):

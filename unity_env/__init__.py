@@ -12,9 +12,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from unity_env import mlagents_protobuf
 from unity_env.arms import ArmsEnv, ArmStep, EnvironmentCrashed
 from unity_env.parallel import ArmsParallelEnv
 from unity_env.spec import EnvParams
+
+# mlagents-envs 0.28's protobuf modules on a current protobuf, for whoever imports them later
+mlagents_protobuf.install()
 
 ENV_KINDS = ("standin", "unity")
 

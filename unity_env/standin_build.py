@@ -27,7 +27,6 @@ from typing import ClassVar
 
 import grpc
 import numpy as np
-from mlagents_envs.communicator_objects.agent_info_pb2 import AgentInfoProto
 from mlagents_envs.communicator_objects.command_pb2 import QUIT, RESET, STEP
 from mlagents_envs.communicator_objects.observation_pb2 import NONE, ObservationProto
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
@@ -121,6 +120,14 @@ class StandinPlayer:
         self.obs = np.zeros((num_arms, self.env.obs_dim), dtype=np.float32)
         self.seed: int | None = None
         self.sent_brain = False
+        # what every arm's observation carries besides its floats (a vector sensor)
+        self.observation_header = ObservationProto(
+            shape=[self.env.obs_dim],
+            compression_type=NONE,
+            dimension_properties=[1],  # DimensionProperty.NONE
+            observation_type=0,  # ObservationType.DEFAULT
+            name=f"VectorSensor_size{self.env.obs_dim}",
+        )
 
     def run(self, connect_timeout: float = 30.0) -> int:
         channel = grpc.insecure_channel(f"localhost:{self.port}")
@@ -158,7 +165,7 @@ class StandinPlayer:
             if rl_input.command == RESET:
                 message = self._agents_message(self._reset())
             elif rl_input.command == STEP:
-                message = self._agents_message(self._step(rl_input))
+                message = self._agents_message(*self._step(rl_input))
             else:
                 log.error("unknown command %d", rl_input.command)
                 return 1
@@ -183,11 +190,19 @@ class StandinPlayer:
         caps.multiAgentGroups = True
         return message
 
-    def _agents_message(self, infos: list[AgentInfoProto]) -> UnityMessageProto:
+    def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> UnityMessageProto:
+        """A message with one AgentInfoProto per arm for each ``(obs, reward, done)`` group."""
         message = UnityMessageProto()
         message.header.status = 200
         output = message.unity_output
-        output.rl_output.agentInfos[BEHAVIOR_NAME].value.extend(infos)
+        infos = output.rl_output.agentInfos[BEHAVIOR_NAME].value
+        for obs, reward, done in groups:
+            rows, rewards = obs.tolist(), reward.tolist()  # one conversion, not one per arm
+            for arm, agent_id in enumerate(self.ids):
+                info = infos.add(reward=rewards[arm], done=done, max_step_reached=done, id=agent_id)
+                observation = info.observations.add()
+                observation.CopyFrom(self.observation_header)
+                observation.float_data.data.extend(rows[arm])
         if not self.sent_brain:  # the first message with agents says what they are
             brain = output.rl_initialization_output.brain_parameters.add()
             brain.brain_name = BEHAVIOR_NAME
@@ -196,43 +211,26 @@ class StandinPlayer:
             self.sent_brain = True
         return message
 
-    def _info(self, arm: int, obs: np.ndarray, reward: float, done: bool) -> AgentInfoProto:
-        info = AgentInfoProto(reward=reward, done=done, max_step_reached=done, id=self.ids[arm])
-        observation = ObservationProto(
-            shape=[len(obs)],
-            compression_type=NONE,
-            dimension_properties=[1],  # DimensionProperty.NONE
-            observation_type=0,  # ObservationType.DEFAULT
-            name=f"VectorSensor_size{len(obs)}",
-        )
-        observation.float_data.data.extend(obs.tolist())
-        info.observations.append(observation)
-        return info
-
     # -- the simulation --------------------------------------------------------------------
 
-    def _reset(self) -> list[AgentInfoProto]:
+    def _reset(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """OnEpisodeBegin for every arm: the environment parameters are read now."""
         seed, self.seed = self.seed, None  # the trainer's seed seeds the first episode only
         self.obs = self.env.reset(seed=seed, options=dict(self.parameters.values))
-        return [self._info(a, self.obs[a], 0.0, False) for a in range(len(self.ids))]
+        return self.obs, np.zeros(len(self.ids), dtype=np.float32), False
 
-    def _step(self, rl_input) -> list[AgentInfoProto]:
-        actions_proto = rl_input.agent_actions[BEHAVIOR_NAME].value
+    def _step(self, rl_input) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         actions = np.zeros((len(self.ids), ACT_DIM), dtype=np.float32)
-        for a, action in enumerate(actions_proto):  # in the order of the infos sent
-            actions[a] = np.asarray(action.continuous_actions, dtype=np.float32)
+        received = [list(a.continuous_actions) for a in rl_input.agent_actions[BEHAVIOR_NAME].value]
+        if received:  # in the order of the infos sent
+            actions[: len(received)] = np.array(received, dtype=np.float32)
         step = self.env.step(actions)
         self.obs = step.obs
         if not step.truncated.any():
-            return [self._info(a, step.obs[a], float(step.reward[a]), False)
-                    for a in range(len(self.ids))]  # fmt: skip
+            return [(step.obs, step.reward, False)]
         # Max step: each arm's terminal step, and (as Unity restarts the agents at once) the
         # first decision of its next episode, in the same message.
-        infos = [
-            self._info(a, step.obs[a], float(step.reward[a]), True) for a in range(len(self.ids))
-        ]
-        return infos + self._reset()
+        return [(step.obs, step.reward, True), self._reset()]
 
 
 def install(directory: Path) -> Path:

@@ -10,14 +10,12 @@ the next :meth:`UnityReacher.reset`, so no episode is wasted on an extra RESET.
 from __future__ import annotations
 
 import os
-import socket
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from mlagents_envs.base_env import ActionTuple
-from mlagents_envs.environment import UnityEnvironment
 from mlagents_envs.exception import (
     UnityCommunicatorStoppedException,
     UnityEnvironmentException,
@@ -30,6 +28,7 @@ from mlagents_envs.side_channel.environment_parameters_channel import (
 )
 
 from unity_env.arms import ArmStep, EnvironmentCrashed, check_actions
+from unity_env.mlagents_client import LOOPBACK, ReacherUnityEnvironment
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
 
@@ -53,17 +52,6 @@ def check_build(file_name: str | os.PathLike) -> Path:
     return path
 
 
-def check_port(port: int, flag_hint: str) -> None:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("localhost", port))
-        except OSError:
-            raise UnityBuildError(
-                f"port {port} is taken (another training run, or a Unity Editor?); {flag_hint}"
-            ) from None
-
-
 class UnityReacher:
     """A Unity Reacher build, as an :class:`ArmsEnv`.
 
@@ -78,6 +66,8 @@ class UnityReacher:
         seed: the build's random seed (Unity seeds once, at launch).
         log_folder: where the build's log (``Player-<worker_id>.log``) goes.
         quality_level, width, height: engine settings, for builds with graphics.
+        bind: the address the trainer listens on for the build: loopback by default. Any
+            other address lets every machine that reaches the port connect as the build.
     """
 
     def __init__(
@@ -94,6 +84,7 @@ class UnityReacher:
         quality_level: int | None = None,
         width: int | None = None,
         height: int | None = None,
+        bind: str = LOOPBACK,
     ) -> None:
         self.file_name = None if file_name is None else str(check_build(file_name))
         self.worker_id = worker_id
@@ -106,8 +97,9 @@ class UnityReacher:
         self.seed = seed
         self.log_folder = None if log_folder is None else Path(log_folder).resolve()
         self.engine_settings = {"quality_level": quality_level, "width": width, "height": height}
+        self.bind = bind
         self.launches = 0
-        self._env: UnityEnvironment | None = None
+        self._env: ReacherUnityEnvironment | None = None
         self._launch()
 
     # -- ArmsEnv ---------------------------------------------------------------------------
@@ -209,7 +201,6 @@ class UnityReacher:
     def _launch(self) -> None:
         port = self.base_port + self.worker_id
         hint = "pass another --base-port (or --worker-id) to use a free one"
-        check_port(port, hint)
         self.engine = EngineConfigurationChannel()
         self.parameters = EnvironmentParametersChannel()
         self.engine.set_configuration_parameters(
@@ -218,7 +209,8 @@ class UnityReacher:
         if self.log_folder is not None:
             self.log_folder.mkdir(parents=True, exist_ok=True)
         try:
-            self._env = UnityEnvironment(
+            self._env = ReacherUnityEnvironment(
+                bind=self.bind,
                 file_name=self.file_name,
                 worker_id=self.worker_id,
                 base_port=self.base_port,
@@ -229,7 +221,9 @@ class UnityReacher:
                 log_folder=None if self.log_folder is None else str(self.log_folder),
             )
         except UnityWorkerInUseException:
-            raise UnityBuildError(f"port {port} is taken; {hint}") from None
+            raise UnityBuildError(
+                f"port {port} is taken (another training run, or a Unity Editor?); {hint}"
+            ) from None
         except UnityTimeOutException:
             where = f"; its log: {self.log_path}" if self.log_path else ""
             raise UnityBuildError(

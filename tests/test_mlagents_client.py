@@ -1,0 +1,133 @@
+"""mlagents-envs 0.28.0 on a current protobuf (unity_env.mlagents_protobuf), and the two parts
+of UnityEnvironment that unity_env.mlagents_client replaces, checked against the pinned version's
+own code."""
+
+import importlib.util
+import socket
+from pathlib import Path
+
+import mlagents_envs
+import numpy as np
+import pytest
+from google.protobuf import descriptor_pb2
+from google.protobuf.internal import api_implementation
+from mlagents_envs.base_env import ActionTuple
+from mlagents_envs.communicator_objects import command_pb2, observation_pb2
+from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
+from mlagents_envs.environment import UnityEnvironment
+from mlagents_envs.exception import UnityWorkerInUseException
+from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
+
+from unity_env import mlagents_protobuf
+from unity_env.mlagents_client import LoopbackCommunicator, ReacherUnityEnvironment
+
+PB2 = Path(mlagents_envs.__file__).parent / "communicator_objects"
+
+
+def test_the_protobuf_modules_are_rebuilt_on_the_compiled_backend():
+    assert api_implementation.Type() == "upb"
+    assert any(base.__module__ == "google._upb._message" for base in UnityMessageProto.__mro__)
+    module = importlib.import_module("mlagents_envs.communicator_objects.unity_message_pb2")
+    assert isinstance(module.__loader__, mlagents_protobuf._RebuildingLoader)
+    # the module-level enum values the old files define
+    assert (command_pb2.STEP, command_pb2.RESET, command_pb2.QUIT) == (0, 1, 2)
+    assert (observation_pb2.NONE, observation_pb2.PNG) == (0, 1)
+
+
+@pytest.mark.parametrize("path", sorted(PB2.glob("*_pb2.py")), ids=lambda p: p.stem)
+def test_each_module_holds_the_descriptor_its_old_file_embeds(path):
+    serialized = mlagents_protobuf.serialized_descriptor(path.read_text())
+    assert serialized is not None
+    module = importlib.import_module(f"mlagents_envs.communicator_objects.{path.stem}")
+    rebuilt = descriptor_pb2.FileDescriptorProto()
+    module.DESCRIPTOR.CopyToProto(rebuilt)
+    assert rebuilt == descriptor_pb2.FileDescriptorProto.FromString(serialized)
+
+
+def test_messages_have_the_wire_bytes_of_the_proto3_encoding():
+    message = UnityMessageProto()
+    message.header.status = 200
+    obs = (
+        message.unity_output.rl_output.agentInfos["Reacher?team=0"]
+        .value.add(reward=0.25, id=3)
+        .observations.add(shape=[2])
+    )
+    obs.float_data.data.extend([1.0, -2.0])
+    data = message.SerializeToString()
+    assert data.startswith(b"\x0a\x03\x08\xc8\x01")  # field 1 (header), 3 bytes: status 200
+    assert UnityMessageProto.FromString(data) == message
+
+
+def test_a_module_that_cannot_be_rebuilt_names_the_versions():
+    loader = mlagents_protobuf._RebuildingLoader(b"\xff not a descriptor")
+    spec = importlib.util.spec_from_loader("mlagents_envs.communicator_objects.broken_pb2", loader)
+    module = importlib.util.module_from_spec(spec)
+    with pytest.raises(
+        ImportError, match=r"mlagents-envs 0\.28\.0, protobuf \d+\.\d+.*constraints"
+    ):
+        loader.exec_module(module)
+
+
+def test_a_module_without_an_embedded_descriptor_is_left_to_the_normal_import():
+    current = "DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\\n\\x03x.p')\n"
+    assert mlagents_protobuf.serialized_descriptor(current) is None
+    old = "DESCRIPTOR = _descriptor.FileDescriptor(name='x', serialized_pb=_b('\\n\\x03x\\xff'))"
+    assert mlagents_protobuf.serialized_descriptor(old) == b"\n\x03x\xff"
+
+
+# -- the action message: the same bytes as UnityEnvironment's own ------------------------------
+
+
+def env_with_agents(n_agents, behavior="Reacher?team=0"):
+    env = ReacherUnityEnvironment.__new__(ReacherUnityEnvironment)  # no launch
+    env._env_state = {behavior: (list(range(n_agents)), None)}
+    env._side_channel_manager = SideChannelManager([])
+    return env
+
+
+@pytest.mark.parametrize(
+    "continuous, discrete",
+    [(4, 0), (0, 2), (3, 1), (4, 0)],
+    ids=["continuous", "discrete", "hybrid", "continuous-again"],
+)
+def test_the_action_message_is_byte_for_byte_mlagents_own(continuous, discrete):
+    rng = np.random.default_rng(continuous * 10 + discrete)
+    n = 20
+    action = ActionTuple(
+        continuous=rng.uniform(-1, 1, (n, continuous)).astype(np.float32) if continuous else None,
+        discrete=rng.integers(0, 5, (n, discrete)).astype(np.int32) if discrete else None,
+    )
+    env = env_with_agents(n)
+    ours = ReacherUnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
+    theirs = UnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
+    assert ours.SerializeToString() == theirs.SerializeToString()
+    assert len(ours.rl_input.agent_actions["Reacher?team=0"].value) == n
+
+
+def test_no_agents_no_actions_as_in_mlagents():
+    env = env_with_agents(0)
+    action = ActionTuple(continuous=np.zeros((0, 4), np.float32))
+    ours = ReacherUnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
+    theirs = UnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
+    assert ours.SerializeToString() == theirs.SerializeToString()
+
+
+# -- the communicator ------------------------------------------------------------------------
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_second_trainer_cannot_share_the_port():
+    port = free_port()
+    first = LoopbackCommunicator(0, port, timeout_wait=5)
+    try:
+        # RpcCommunicator sets SO_REUSEPORT, under which a second server could bind it too
+        with pytest.raises(UnityWorkerInUseException):
+            LoopbackCommunicator(0, port, timeout_wait=5)
+    finally:
+        first.close()
+    LoopbackCommunicator(0, port, timeout_wait=5).close()  # free again once closed
