@@ -27,6 +27,10 @@ class Learns(Protocol):
     def update(self, batch: Batch) -> dict[str, float]: ...
 
 
+class Ticks(Protocol):
+    def tick(self) -> None: ...
+
+
 class UpdateSchedule(NamedTuple):
     """``gradient_steps`` updates every ``every`` decisions, once the replay holds
     ``learning_starts`` transitions."""
@@ -55,6 +59,7 @@ class Learning:
     schedule: UpdateSchedule | None
     rng: np.random.Generator | None  # draws the replay batches
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
+    threads: Ticks | None = None  # told after each round of updates (adapts torch's threads)
 
 
 @dataclass
@@ -113,6 +118,8 @@ def run_episode(
                     loss_sums[key] = loss_sums.get(key, 0.0) + value
                     loss_counts[key] = loss_counts.get(key, 0) + 1
             result.updates += due
+            if due and learning.threads is not None:
+                learning.threads.tick()
             result.learn_time += clock() - t2
 
         if (step.terminated | step.truncated).all():

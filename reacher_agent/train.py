@@ -39,6 +39,7 @@ from reacher_agent.run import (
     eval_seed,
     exploration_sigma,
 )
+from reacher_agent.threads import ThreadGovernor
 from unity_env import make_env
 from unity_env.arms import ArmsEnv, EnvironmentCrashed
 
@@ -132,6 +133,7 @@ def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
             file_name=u.binary,
             worker_id=u.worker_id,
             base_port=u.base_port,
+            bind=u.bind,
             no_graphics=u.no_graphics,
             time_scale=u.time_scale,
             env_params=env.params,
@@ -158,8 +160,7 @@ def train(
     console: MetricsSink | None = None,
 ) -> TrainSummary:
     """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then)."""
-    if config.train.torch_threads:
-        torch.set_num_threads(config.train.torch_threads)
+    threads = ThreadGovernor(config.train.torch_threads)
     # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
     # CPUs handle tens of times slower; flushing them to zero changes nothing else.
     torch.set_flush_denormal(True)
@@ -193,6 +194,7 @@ def train(
             config.ddpg.batch_size,
         ),
         rng=np.random.default_rng([seed, 2]),
+        threads=threads,
     )
 
     profiler = make_profiler(config, env, learner, replay)
@@ -339,6 +341,7 @@ def _report(
             "time": {"env": result.env_time, "act": result.act_time, "learn": result.learn_time},
             "updates": total_updates,
             "losses": result.losses,
+            "torch_threads": torch.get_num_threads(),
         }
     )
     full_window = len(progress.score_means) >= window

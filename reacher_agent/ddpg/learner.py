@@ -67,8 +67,12 @@ class Learner:
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.actor_optimizer = torch.optim.Adam(
+            self.actor.parameters(), lr=config.actor_lr, fused=True
+        )
+        self.critic_optimizer = torch.optim.Adam(
+            self.critics.parameters(), lr=config.critic_lr, fused=True
+        )
         self.generator = torch.Generator(device=device).manual_seed(seed)
         self.updates = 0
 

@@ -1,0 +1,100 @@
+"""Learning time per episode when the CPU is shared, side by side in one run.
+
+    python benchmarks/bench_contention.py                  # as recorded in BENCHMARKS.md
+    python benchmarks/bench_contention.py --rounds 1       # quicker
+    python benchmarks/bench_contention.py --baseline-python /path/to/old/.venv/bin/python
+
+Each run is ``reacher-train`` for 2 episodes (the random warm-up, then one learning episode
+of 1000 updates) with the defaults; the figure is the learning episode's ``time.learn``.
+Conditions, interleaved round by round so that drift on a shared machine cancels:
+
+- ``adaptive``: the default, ``train.torch_threads: 0`` (one thread per free core);
+- ``fixed``: ``train.torch_threads`` = this machine's cores, what torch does by default;
+- ``baseline``: another checkout's ``reacher-train`` with its defaults (``--baseline-python``),
+  for "today's default";
+
+each alone, beside one busy process (``python -c 'while True: pass'``), and two of the same
+started together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from reacher_agent.metrics.jsonl import read_records
+
+BUSY = [sys.executable, "-c", "while True: pass"]
+
+
+def command(python: Path, results: Path, run_id: str, extra: list[str]) -> list[str]:
+    exe = python.parent / "reacher-train"
+    return [
+        str(exe), "--results-dir", str(results), "--run-id", run_id, "--episodes", "2",
+        "--seed", "0", "--set", "profiling.variant=vanilla", "--rerun", "off", "--force", *extra,
+    ]  # fmt: skip
+
+
+def learn_time(results: Path, run_id: str) -> float:
+    return read_records(results / run_id / "metrics.jsonl", "episode")[-1]["time"]["learn"]
+
+
+def run(cmds: list[list[str]], results: Path, ids: list[str], busy: bool) -> list[float]:
+    """Start ``cmds`` together (beside a busy process if asked); their learning times."""
+    hog = subprocess.Popen(BUSY) if busy else None
+    try:
+        procs = [subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                 for c in cmds]  # fmt: skip
+        for p in procs:
+            if p.wait() != 0:
+                raise RuntimeError(f"{' '.join(p.args)} failed")
+    finally:
+        if hog is not None:
+            hog.kill()
+            hog.wait()
+    return [learn_time(results, i) for i in ids]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--baseline-python", type=Path, help="another checkout's venv python")
+    args = parser.parse_args()
+    cores = len(os.sched_getaffinity(0))
+    fixed = ["--set", f"train.torch_threads={cores}"]
+    modes = {"adaptive": (Path(sys.executable), []), "fixed": (Path(sys.executable), fixed)}
+    if args.baseline_python:
+        modes["baseline"] = (args.baseline_python, [])
+    times: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        for _ in range(args.rounds):
+            for mode, (python, extra) in modes.items():
+                one = [command(python, tmp, f"{mode}-a", extra)]
+                two = [*one, command(python, tmp, f"{mode}-b", extra)]
+                times.setdefault(f"{mode} alone", []).extend(
+                    run(one, tmp, [f"{mode}-a"], busy=False)
+                )
+                times.setdefault(f"{mode} beside a busy process", []).extend(
+                    run(one, tmp, [f"{mode}-a"], busy=True)
+                )
+                times.setdefault(f"{mode}, two runs together", []).extend(
+                    run(two, tmp, [f"{mode}-a", f"{mode}-b"], busy=False)
+                )
+    median = {key: statistics.median(values) for key, values in times.items()}
+    print(f"learning time of a 1000-update episode, {cores} cores, median of {args.rounds} rounds:")
+    for key, value in median.items():
+        print(f"  {key:40s} {value:6.2f} s   (all: {', '.join(f'{v:.2f}' for v in times[key])})")
+    reference = "baseline alone" if "baseline alone" in median else "fixed alone"
+    print(f"against {reference}:")
+    for key, value in median.items():
+        print(f"  {key:40s} {value / median[reference]:5.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,124 @@
+"""How many threads torch computes with, when the CPU is shared.
+
+torch's OpenMP threads spin while they wait for each other. When another process computes on
+the same cores (a second run, the other trials of a sweep, a neighbour container), one of them
+waits for a core it does not get, and a DDPG update that takes 5 ms alone takes 25-80 ms. One
+thread per free core avoids that: :class:`ThreadGovernor` measures, every half second, how
+much of the CPUs this process may use the other processes are using (``/proc/stat`` minus
+this process's own CPU time), and sets torch's thread count to the cores left free (at least
+one, at most torch's default). Runs started side by side settle on sharing the cores.
+
+The thread count does not change results: ``reacher_agent`` sets ``MKL_CBWR=AUTO,STRICT``
+before torch loads, under which MKL's matrix products give the same bits for any number of
+threads (and for any batch size, row by row); the other operations of an update are
+elementwise or too small to be split. ``tests/test_cli.py`` checks that a run gives the same
+curve with 1 and 2 threads.
+
+Why not a library: no Python package adapts OpenMP thread counts to the load of other
+processes; the measurement is a few lines of ``/proc``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import torch
+
+PROC_STAT = Path("/proc/stat")
+TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def usable_cpus() -> float:
+    """The CPUs this process may run on: its affinity set, capped by a cgroup CPU quota (as
+    ``docker run --cpus`` sets)."""
+    cpus = float(len(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else 1.0
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            cpus = min(cpus, int(quota) / int(period))
+    except (OSError, ValueError):
+        pass
+    return max(cpus, 1.0)
+
+
+def busy_seconds(cpus: set[int]) -> float | None:
+    """CPU seconds spent busy (not idle, not waiting for I/O) on ``cpus`` since boot, by
+    everyone; None where ``/proc/stat`` cannot be read."""
+    try:
+        lines = PROC_STAT.read_text().splitlines()
+    except OSError:
+        return None
+    total = 0
+    for line in lines:
+        name, *fields = line.split()
+        if not name.startswith("cpu") or name == "cpu" or int(name[3:]) not in cpus:
+            continue
+        user, nice, system, _idle, _iowait, irq, softirq, steal = map(int, fields[:8])
+        total += user + nice + system + irq + softirq + steal
+    return total / TICKS
+
+
+class ThreadGovernor:
+    """Sets torch's thread count and, unless it was fixed, keeps it at the free cores.
+
+    Args:
+        requested: ``train.torch_threads``: a number fixes the count; 0 adapts it. A set
+            ``OMP_NUM_THREADS`` (read by torch itself) also fixes it.
+        interval: seconds between measurements.
+
+    Call :meth:`tick` often (the training loop does after each update); it measures at most
+    once per ``interval`` and changes the count when two measurements in a row agree.
+    """
+
+    def __init__(self, requested: int = 0, interval: float = 0.5) -> None:
+        self.interval = interval
+        self.adaptive = requested == 0 and "OMP_NUM_THREADS" not in os.environ
+        if requested:
+            torch.set_num_threads(requested)
+        self.most = torch.get_num_threads()
+        self.cpus_set = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+        self.cpus = usable_cpus()
+        self.most = max(1, min(self.most, math.floor(self.cpus)))
+        self._last = self._sample()
+        if self._last[1] is None:
+            self.adaptive = False  # no /proc/stat (not Linux): torch's default stays
+        if self.adaptive:
+            torch.set_num_threads(self.most)
+        self._pending: int | None = None
+
+    @property
+    def threads(self) -> int:
+        return torch.get_num_threads()
+
+    def _sample(self) -> tuple[float, float | None, float]:
+        return time.monotonic(), busy_seconds(self.cpus_set), time.process_time()
+
+    def others(self) -> float | None:
+        """Cores' worth used by other processes since the last measurement (None: too soon)."""
+        now = time.monotonic()
+        if now - self._last[0] < self.interval:
+            return None
+        sample = self._sample()
+        (t0, busy0, own0), (t1, busy1, own1) = self._last, sample
+        self._last = sample
+        if busy0 is None or busy1 is None:
+            return None
+        return max(0.0, (busy1 - busy0) - (own1 - own0)) / (t1 - t0)
+
+    def tick(self) -> None:
+        if not self.adaptive:
+            return
+        others = self.others()
+        if others is None:
+            return
+        target = max(1, min(self.most, math.floor(self.cpus - others + 0.5)))
+        if target == self.threads:
+            self._pending = None
+        elif target == self._pending:  # seen twice in a row: act on it
+            torch.set_num_threads(target)
+            self._pending = None
+        else:
+            self._pending = target

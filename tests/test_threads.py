@@ -1,0 +1,97 @@
+"""The thread governor: a fixed count is obeyed, an adaptive one follows the free cores, and the
+load of other processes is measured for real."""
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from reacher_agent import threads
+from reacher_agent.threads import ThreadGovernor, busy_seconds, usable_cpus
+
+
+@pytest.fixture(autouse=True)
+def restore_threads():
+    before = torch.get_num_threads()
+    yield
+    torch.set_num_threads(before)
+
+
+def test_usable_cpus_are_the_affinity_set_at_most():
+    assert 1 <= usable_cpus() <= len(os.sched_getaffinity(0))
+
+
+def test_mkl_gives_thread_count_independent_products():
+    # set by reacher_agent before torch loads (the governor relies on it)
+    assert os.environ["MKL_CBWR"] == "AUTO,STRICT"
+
+
+def test_a_requested_count_is_fixed(monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    governor = ThreadGovernor(requested=3)
+    assert not governor.adaptive and torch.get_num_threads() == 3
+    governor.tick()
+    assert torch.get_num_threads() == 3
+
+
+def test_omp_num_threads_fixes_it_too(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    torch.set_num_threads(1)  # what torch made of it at start
+    governor = ThreadGovernor(requested=0)
+    assert not governor.adaptive and torch.get_num_threads() == 1
+
+
+class ScriptedLoad(ThreadGovernor):
+    """Test double: the other processes' load comes from a list instead of /proc."""
+
+    def __init__(self, loads, cpus):
+        super().__init__(requested=0)
+        self.adaptive, self.cpus, self.most, self.loads = True, cpus, int(cpus), list(loads)
+
+    def others(self):
+        return self.loads.pop(0)
+
+
+def test_adaptive_count_follows_the_free_cores_after_two_agreeing_measurements(monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    governor = ScriptedLoad([1.0, 0.2, 1.0, 1.0, 1.1, 0.0, 0.0, 3.5, 3.5], cpus=4)
+    torch.set_num_threads(4)
+    seen = []
+    for _ in range(9):
+        governor.tick()
+        seen.append(torch.get_num_threads())
+    # one busy core: 3 threads, but only once two measurements agree; an idle machine: all 4;
+    # more load than cores: still one
+    assert seen == [4, 4, 4, 3, 3, 3, 4, 4, 1]
+
+
+def test_others_measures_a_busy_neighbour():
+    if busy_seconds(os.sched_getaffinity(0)) is None:
+        pytest.skip("no /proc/stat")
+    governor = ThreadGovernor(requested=1, interval=0.2)
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)  # let it start
+        governor.others()  # a fresh window
+        time.sleep(1.0)
+        load = governor.others()
+    finally:
+        hog.kill()
+        hog.wait()
+    assert load is not None and 0.6 <= load <= usable_cpus() + 0.1
+
+
+def test_others_waits_for_a_full_interval():
+    governor = ThreadGovernor(requested=1, interval=10.0)
+    assert governor.others() is None
+
+
+def test_no_proc_stat_leaves_torch_alone(monkeypatch, tmp_path):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(threads, "PROC_STAT", tmp_path / "missing")
+    torch.set_num_threads(2)
+    governor = ThreadGovernor(requested=0)
+    assert not governor.adaptive and torch.get_num_threads() == 2
