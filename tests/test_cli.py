@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 BIN = Path(sys.executable).parent
+DATA = Path(__file__).parent / "data"
 # Small and fast, but every part real: the stand-in, DDPG updates, checkpoints with replay.
 FAST = [
     "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
@@ -230,3 +231,54 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
     ]
     assert rounds == [{k: r[k] for k in ("scores", "winner")}
                       for r in records(tmp_path / "two", "profiling")]  # fmt: skip
+
+
+# -- the curve as recorded: behaviour unchanged across refactorings ----------------------------
+
+GOLDEN = DATA / "golden_curve.json"
+# The instruction sets MKL and numpy pick their code paths by: the same seed gives the same
+# curve on the same kind of CPU (a different one may differ in the last bits, then everywhere).
+ISA = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
+       "avx512_bf16", "amx_tile")  # fmt: skip
+
+
+def cpu_features():
+    flags = set()
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("flags"):
+            flags = set(line.split(":", 1)[1].split())
+            break
+    return [f for f in ISA if f in flags]
+
+
+def golden_run(tmp_path):
+    """A short run with two profiling rounds, stopped after a checkpoint and resumed."""
+    common = ["--seed", "11", "--set", "profiling.every_episodes=2",
+              "--set", "checkpoint.every_episodes=2"]  # fmt: skip
+    train(tmp_path, "--run-id", "golden", "--episodes", "3", *common)
+    train(tmp_path, "--run-id", "golden", "--episodes", "5", "--resume", *common)
+    run = tmp_path / "golden"
+    keep = ("episode", "scores", "score_mean", "env_steps", "updates", "losses")
+    return {
+        "episodes": [
+            {**{k: r[k] for k in keep}, "trailing_mean": r["score_avg100"]} for r in records(run)
+        ],
+        "rounds": [
+            {k: r[k] for k in ("round", "episode", "lambda", "scores", "ballots", "winner")}
+            for r in records(run, "profiling")
+        ],
+    }
+
+
+def test_the_same_seed_gives_the_recorded_curve_bit_for_bit(tmp_path):
+    """Recorded with REACHER_RECORD_GOLDEN=1 (which writes tests/data/golden_curve.json): only
+    when a change is meant to change the curve."""
+    if os.environ.get("REACHER_RECORD_GOLDEN"):
+        recording = golden_run(tmp_path / "recording")
+        GOLDEN.write_text(json.dumps({"cpu": cpu_features(), "run": recording}))
+    recorded = json.loads(GOLDEN.read_text())
+    if recorded["cpu"] != cpu_features():
+        pytest.skip(f"recorded on a CPU with {recorded['cpu']}, this one has {cpu_features()}")
+    run = golden_run(tmp_path)
+    assert len(run["episodes"]) == 5 and [r["episode"] for r in run["rounds"]] == [2, 4]
+    assert run == recorded["run"]
