@@ -14,21 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from unity_env.spec import OBS_SLICES, TORQUE_SCALE
+from unity_env.geometry import link_direction
+from unity_env.spec import LINK_HALF_LENGTH, OBS_SLICES, SHOULDER_TO_UPPER_CENTRE, TORQUE_SCALE
 
-UPPER_LENGTH = 7.02  # shoulder to elbow
-LOWER_LENGTH = 6.0  # elbow to hand
-SHOULDER_TO_UPPER_CENTRE = 4.02
-UPPER_CENTRE_TO_ELBOW = 3.0
-LOWER_CENTRE_TO_HAND = 3.0
+UPPER_LENGTH = SHOULDER_TO_UPPER_CENTRE + LINK_HALF_LENGTH  # shoulder to elbow: 7.02
+LOWER_LENGTH = 2 * LINK_HALF_LENGTH  # elbow to hand: 6
 LOWER_COM_OFFSET = 1.4545  # the hand's share of the lower link's mass moves its centre of mass
 GRAVITY = 9.81
-
-
-def _rotate_y_axis(quat_xyzw: np.ndarray) -> np.ndarray:
-    """World direction ``[n, 3]`` of each body's local +y axis, from quaternions (x, y, z, w)."""
-    x, y, z, w = quat_xyzw.T
-    return np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], axis=1)
 
 
 class ReachController:
@@ -49,16 +41,16 @@ class ReachController:
         """Actions ``[n_arms, 4]`` in [-1, 1] for observations ``[n_arms, 33]``."""
         obs = np.asarray(obs, dtype=np.float64)
         upper_centre = obs[:, OBS_SLICES["upper_pos"]]
-        upper_dir = _rotate_y_axis(obs[:, OBS_SLICES["upper_rot"]])  # shoulder -> elbow
+        upper_dir = link_direction(obs[:, OBS_SLICES["upper_rot"]])  # shoulder -> elbow
         upper_angvel = obs[:, OBS_SLICES["upper_angvel"]]
         lower_centre = obs[:, OBS_SLICES["lower_pos"]]
-        lower_dir = _rotate_y_axis(obs[:, OBS_SLICES["lower_rot"]])  # elbow -> hand
+        lower_dir = link_direction(obs[:, OBS_SLICES["lower_rot"]])  # elbow -> hand
         lower_angvel = obs[:, OBS_SLICES["lower_angvel"]]
         goal = obs[:, OBS_SLICES["goal_pos"]]
         goal_speed = obs[:, OBS_SLICES["goal_speed"]][:, 0]
 
         shoulder = upper_centre - SHOULDER_TO_UPPER_CENTRE * upper_dir
-        elbow = upper_centre + UPPER_CENTRE_TO_ELBOW * upper_dir
+        elbow = upper_centre + LINK_HALF_LENGTH * upper_dir
 
         target = self._lead(goal, goal_speed)
         elbow_target = self._elbow_for(shoulder, target)

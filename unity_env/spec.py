@@ -40,6 +40,14 @@ OBS_SLICES: dict[str, slice] = {
 }
 
 
+# The arm's body layout (Agent.prefab), as its observations see it: positions are link centres,
+# and each link's local +y points down the arm.
+LINK_HALF_LENGTH = 3.0  # a link's centre to either end (links are 6 long); lower centre to hand
+SHOULDER_TO_UPPER_CENTRE = 4.02  # the shoulder joint sits 0.02 above the root
+HAND_RADIUS = 1.0  # the hand sphere, at the lower link's end
+GOAL_SIZE_TO_RADIUS = 0.5  # the goal sphere's radius is 0.5 * goal_size
+
+
 # Typical magnitude of each observation, for learners that scale their inputs to about 1: the
 # goal circle's radius for positions, 1 for quaternions and the goal speed, a few rad/s for
 # angular velocities and the speed of a link end at that rate for velocities. Not bounds.

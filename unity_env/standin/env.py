@@ -22,9 +22,11 @@ import mujoco
 import numpy as np
 
 from unity_env.arms import ArmStep, check_actions
+from unity_env.geometry import goal_radius
 from unity_env.spec import (
     ACT_DIM,
     DECISION_PERIOD,
+    HAND_RADIUS,
     MAX_DECISIONS,
     OBS_DIM,
     OBS_SCALE,
@@ -34,7 +36,7 @@ from unity_env.spec import (
     EnvParams,
     agent_name,
 )
-from unity_env.standin.model import HAND_RADIUS, LINK_SENSORS_PER_ARM, build_model
+from unity_env.standin.model import LINK_SENSORS_PER_ARM, build_model
 
 GOAL_RADIUS = 8.0  # the goal circles the root at this distance
 # Height of the goal's circle below the root: -1 in the Udacity build the paper used
@@ -153,7 +155,7 @@ class StandinReacher:
         mujoco.mj_resetData(self.model, self.data)  # arms hang straight down, at rest
         self.model.opt.gravity[:] = (0.0, -self.params.gravity, 0.0)
         self._start_goals()
-        self._hit_radius_sq = (0.5 * self.params.goal_size + HAND_RADIUS) ** 2
+        self._hit_radius_sq = (goal_radius(self.params.goal_size) + HAND_RADIUS) ** 2
         self._decision = 0
         self._episode_over = False
         self.model.opt.disableflags &= ~_SENSORS_OFF

@@ -38,7 +38,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from unity_env.spec import PHYSICS_DT
+from unity_env.spec import HAND_RADIUS, LINK_HALF_LENGTH, PHYSICS_DT, SHOULDER_TO_UPPER_CENTRE
 
 LINK_SENSORS_PER_ARM = 26  # 2 links x (pos 3 + quat 4 + angvel 3 + linvel 3)
 ARM_SPACING = 40.0  # distance between arm roots; any value works, nothing collides
@@ -47,9 +47,8 @@ CAPSULE_HALF_SEGMENT = 2.5  # capsule of total length 6: a 5-long segment plus t
 LINK_MASS = 1.0
 UPPER_CENTRE = (0.0, -4.0, 0.0)  # relative to the root
 LINK_OFFSET = 6.0  # lower link centre is 6 further along the arm than the upper one
-JOINT_TO_CENTRE = (4.02, 3.0)  # shoulder -> upper centre, elbow -> lower centre
-HAND_OFFSET = 3.0  # lower link centre -> hand centre
-HAND_RADIUS = 1.0
+JOINT_TO_CENTRE = (SHOULDER_TO_UPPER_CENTRE, LINK_HALF_LENGTH)  # shoulder, elbow -> link centre
+HAND_OFFSET = LINK_HALF_LENGTH  # lower link centre -> hand centre
 ANCHOR_RADIUS = 0.5
 
 
