@@ -39,7 +39,7 @@ def sink_costs(tmp: Path) -> dict[str, float]:
     sink = RerunSink("save", "bench", num_arms=20, path=tmp / "bench.rrd")
     episode = {
         "event": "episode", "episode": 1, "env_steps": 1000, "scores": list(rng.random(20) * 40),
-        "score_mean": 20.0, "score_avg100": 10.0, "episode_time": 6.0, "decisions": 1000,
+        "score_mean": 20.0, "score_trailing_mean": 10.0, "episode_time": 6.0, "decisions": 1000,
         "time": {"env": 0.4, "act": 0.3, "learn": 5.3},
         "losses": {"critic_loss": 0.01, "actor_loss": -1.0, "q": 1.0},
     }  # fmt: skip

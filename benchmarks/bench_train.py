@@ -30,7 +30,7 @@ def summarize(run_dir: Path) -> dict:
         "episodes": last["episode"],
         "solved_episode": solved["episode"] if solved else None,
         "wall_time_min": last["wall_time"] / 60,
-        "final_avg100": last["score_avg100"],
+        "final_avg100": last["score_trailing_mean"],
         "best_score": max(e["score_mean"] for e in episodes),
         "first_30": next((e["episode"] for e in episodes if e["score_mean"] >= 30), None),
         "split_min": {k: v / 60 for k, v in split.items()},

@@ -3,7 +3,7 @@
 Layout, under ``results/<run-id>/checkpoints/``::
 
     episode-000050/
-        state.pt      networks, targets, optimizers, normalizer, noise and RNG states, counters
+        state.pt      the run's components' state dicts (reacher_agent.trainer.Trainer)
         replay.npz    the replay buffer (optional: checkpoint.save_replay)
 
 A checkpoint is written into ``episode-000050.partial/`` and renamed into place, so a run
@@ -23,9 +23,10 @@ from typing import Any
 import torch
 
 from reacher_agent.ddpg.replay import ReplayBuffer
+from reacher_agent.paths import RunPaths
 
 FORMAT = "reacher-agent-checkpoint"
-VERSION = 1
+VERSION = 2  # 2: one state dict per component; 1 (read and upgraded): one flat dict
 STATE_FILE = "state.pt"
 REPLAY_FILE = "replay.npz"
 _NAME = re.compile(r"^episode-(\d{6,})$")
@@ -74,8 +75,21 @@ def save_checkpoint(
     return final
 
 
+class CheckpointWriter:
+    """A run's checkpoints: ``save(episode, state)`` writes the state (and the replay buffer,
+    if given) under ``directory``, keeping the last ``keep_last``."""
+
+    def __init__(self, directory: Path, keep_last: int, replay: ReplayBuffer | None) -> None:
+        self.directory = Path(directory)
+        self.keep_last = keep_last
+        self.replay = replay
+
+    def save(self, episode: int, state: dict[str, Any]) -> Path:
+        return save_checkpoint(self.directory, episode, state, self.replay, self.keep_last)
+
+
 def load_checkpoint(path: Path) -> dict[str, Any]:
-    """The state saved in a checkpoint folder (or its ``state.pt``)."""
+    """The state saved in a checkpoint folder (or its ``state.pt``), in this version's layout."""
     path = Path(path)
     state_file = path / STATE_FILE if path.is_dir() else path
     if not state_file.exists():
@@ -92,12 +106,41 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{state_file} is not a reacher-agent checkpoint (no {FORMAT!r} marker)"
         )
-    if state.get("version") != VERSION:
+    version = state.get("version")
+    if version == 1:
+        try:
+            return _from_version_1(state)
+        except (KeyError, TypeError) as error:
+            raise CheckpointError(
+                f"{state_file} is a version-1 checkpoint without {error}; it cannot be resumed. "
+                "Start the run over with --force."
+            ) from None
+    if version != VERSION:
         raise CheckpointError(
-            f"{state_file} has checkpoint format version {state.get('version')}; "
-            f"this reacher-agent reads version {VERSION}"
+            f"{state_file} has checkpoint format version {version}; "
+            f"this reacher-agent reads versions 1 and {VERSION}"
         )
     return state
+
+
+def _from_version_1(old: dict[str, Any]) -> dict[str, Any]:
+    """A version-1 checkpoint (one flat dict, before the Trainer) in today's layout."""
+    progress = ("episode", "decisions", "wall_time", "solved_episode", "metrics_lines")
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "has_replay": old["has_replay"],
+        "trainer": {
+            **{key: old[key] for key in progress},
+            "score_means": old["score_means"],
+            # version 1 kept the recording id in the config
+            "recording_id": old["config"].get("rerun", {}).get("recording_id"),
+        },
+        "learner": old["learner"],
+        "policy": {"noise": old["noise"], "warmup_rng": old["warmup_rng"]},
+        "learning": {"rng": old["replay_rng"], "decisions_done": old["decisions_done"]},
+        "profiler": old["profiler"],
+    }
 
 
 def replay_file(checkpoint: Path) -> Path | None:
@@ -105,22 +148,21 @@ def replay_file(checkpoint: Path) -> Path | None:
     return path if path.exists() else None
 
 
-def find_checkpoint(target: Path) -> tuple[Path, Path]:
-    """``(checkpoint folder, config.yaml)`` for a run folder (its last checkpoint) or a
+def find_checkpoint(target: Path) -> tuple[Path, RunPaths]:
+    """``(checkpoint folder, its run's paths)`` for a run folder (its last checkpoint) or a
     checkpoint folder (``<run>/checkpoints/episode-NNNNNN``)."""
     target = Path(target)
     if not target.exists():
         raise FileNotFoundError(f"{target} does not exist")
     if (target / STATE_FILE).exists():
-        run_dir = target.parent.parent
+        run = RunPaths.of_checkpoint(target)
         checkpoint = target
     else:
-        run_dir = target
-        found = list_checkpoints(target / "checkpoints")
+        run = RunPaths(target)
+        found = list_checkpoints(run.checkpoints)
         if not found:
             raise FileNotFoundError(f"{target} is neither a checkpoint nor a run with checkpoints")
         checkpoint = found[-1]
-    config = run_dir / "config.yaml"
-    if not config.exists():
-        raise FileNotFoundError(f"{config} is missing: cannot tell how the policy was trained")
-    return checkpoint, config
+    if not run.config.exists():
+        raise FileNotFoundError(f"{run.config} is missing: cannot tell how the policy was trained")
+    return checkpoint, run

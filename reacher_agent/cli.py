@@ -156,7 +156,9 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
 def resolve_train_config(args: argparse.Namespace) -> Config:
     """The config a run uses: a resumed run starts from its saved ``config.yaml``."""
     if args.resume:
-        saved = args.results_dir / args.run_id / "config.yaml"
+        from reacher_agent.paths import RunPaths
+
+        saved = RunPaths.of(args.results_dir, args.run_id).config
         base = read_yaml(saved) if saved.exists() else {}
         if args.config is not None:
             print(
@@ -237,13 +239,13 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     if args.episodes < 1:
         return _fail("--episodes must be at least 1", EXIT_USAGE)
     try:
-        checkpoint, config_path = find_checkpoint(args.target)
+        checkpoint, run = find_checkpoint(args.target)
         flags = [f"ddpg.device={args.device}"] if args.device else []
         bad = [o for o in args.overrides if not o.startswith("env.")]
         if bad:
             raise ConfigError(f"reacher-eval only changes the env section, not {bad[0]!r}")
         overrides = [*args.overrides, *_env_overrides(args), *flags]
-        config = build_config(apply_overrides(read_yaml(config_path), overrides))
+        config = build_config(apply_overrides(read_yaml(run.config), overrides))
         scores = evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
     except (ConfigError, FileNotFoundError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)

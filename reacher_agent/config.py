@@ -201,17 +201,6 @@ class Config(_Section):
     profiling: ProfilingConfig = Field(default_factory=ProfilingConfig)
     rerun: RerunConfig = Field(default_factory=RerunConfig)
 
-    @model_validator(mode="after")
-    def _enough_arms_for_the_voters(self) -> Config:
-        p = self.profiling
-        # a Unity build says how many arms it has once it runs; the profiler checks then
-        if p.variant != "vanilla" and self.env.kind == "standin" and p.voters > self.env.num_arms:
-            raise ValueError(
-                f"profiling.voters is {p.voters} but env.num_arms is {self.env.num_arms}: "
-                f"every voter needs at least one arm of its own"
-            )
-        return self
-
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")
 

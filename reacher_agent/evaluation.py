@@ -4,13 +4,14 @@ profiling's rollouts may store their transitions in the replay for later trainin
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
 
 import numpy as np
 import torch
 
-from reacher_agent.ddpg import Learner, NoisyPolicy, ReplayBuffer
-from reacher_agent.loop import Learning, run_episode
+from reacher_agent.consensus import EvaluationPlan, Scored
+from reacher_agent.ddpg import GreedyPolicy, Learner, ReplayBuffer
+from reacher_agent.loop import StoreOnly, run_episode
+from reacher_agent.run import eval_seed
 from unity_env.arms import ArmsEnv
 
 Params = dict[str, torch.Tensor]
@@ -19,51 +20,11 @@ ActWith = Callable[[Params, np.ndarray], np.ndarray]  # (parameters, obs [n, obs
 
 def evaluate(env: ArmsEnv, learner: Learner, episodes: int, seed: int) -> np.ndarray:
     """Per-arm returns ``[episodes, n_arms]`` of the learner's deterministic policy."""
-    policy = NoisyPolicy(learner, noise=None)
+    policy = GreedyPolicy(learner)
     scores = [
         run_episode(env, policy, seed=seed + episode).scores.copy() for episode in range(episodes)
     ]
     return np.array(scores)
-
-
-class EvaluationPlan(NamedTuple):
-    """Which candidate each arm runs in each evaluation episode.
-
-    ``candidate[j, a]`` is the index of the candidate arm ``a`` runs in episode ``j``;
-    ``counted[j, a]`` says whether that return counts (every voter and candidate pair gets
-    exactly ``per_pair`` counted returns, from the voter's own arms; spare slots still run,
-    and their transitions still feed the replay).
-    """
-
-    candidate: np.ndarray  # [episodes, n_arms] int
-    counted: np.ndarray  # [episodes, n_arms] bool
-    voter_of_arm: np.ndarray  # [n_arms] int
-
-    @property
-    def episodes(self) -> int:
-        return self.candidate.shape[0]
-
-
-def plan_evaluation(voter_arms: list[np.ndarray], candidates: int, per_pair: int) -> EvaluationPlan:
-    """All candidates at once across the arms: within each voter, slot ``s`` (episode ``j``,
-    the voter's ``i``-th of ``m`` arms, ``s = j * m + i``) runs candidate ``s % candidates``,
-    so each candidate is spread over the voter's arms and goals. A round takes
-    ``max(ceil(candidates * per_pair / m))`` episodes: 4 for 20 arms, 5 voters, 3 candidates
-    and ``per_pair = 5``, where scoring candidates one after the other would take 15."""
-    n_arms = sum(len(arms) for arms in voter_arms)
-    needed = candidates * per_pair
-    episodes = max(-(-needed // len(arms)) for arms in voter_arms)
-    candidate = np.zeros((episodes, n_arms), dtype=np.int64)
-    counted = np.zeros((episodes, n_arms), dtype=bool)
-    voter_of_arm = np.zeros(n_arms, dtype=np.int64)
-    for v, arms in enumerate(voter_arms):
-        voter_of_arm[arms] = v
-        m = len(arms)
-        for j in range(episodes):
-            slots = j * m + np.arange(m)
-            candidate[j, arms] = slots % candidates
-            counted[j, arms] = slots < needed
-    return EvaluationPlan(candidate, counted, voter_of_arm)
 
 
 class _AssignedPolicy:
@@ -87,34 +48,37 @@ class _AssignedPolicy:
         return actions
 
 
-class CandidateReturns(NamedTuple):
-    returns: dict[str, list[list[float]]]  # candidate -> per voter -> its counted returns
-    episodes: int  # environment episodes run
-    decisions: int  # environment decisions taken
+class CandidateRollouts:
+    """Reward profiling's rollouts: runs a plan deterministically (no noise), so that every
+    voter and candidate pair gets its counted returns.
 
+    Args:
+        env: the environment (its arms are the voters' arms).
+        act_with: actions of given parameters for given observations.
+        seed: the run's seed (each round's episodes get seeds of their own from it).
+        store: where every evaluation transition goes (nothing learns here: the paper reuses
+            its check samples for training); None keeps nothing.
+    """
 
-def evaluate_candidates(
-    env: ArmsEnv,
-    act_with: ActWith,
-    candidates: dict[str, Params],
-    plan: EvaluationPlan,
-    seeds: list[int],
-    store: ReplayBuffer | None = None,
-) -> CandidateReturns:
-    """Run the plan, deterministically (no noise); every voter and candidate pair gets its
-    counted returns. With ``store``, every evaluation transition goes into the replay (nothing
-    learns here: the paper reuses its check samples for training)."""
-    names = list(candidates)
-    params = [candidates[name] for name in names]
-    n_voters = int(plan.voter_of_arm.max()) + 1
-    returns: dict[str, list[list[float]]] = {name: [[] for _ in range(n_voters)] for name in names}
-    storing = Learning(None, store, None, None) if store is not None else None
-    decisions = 0
-    for j in range(plan.episodes):
-        policy = _AssignedPolicy(act_with, params, plan.candidate[j])
-        result = run_episode(env, policy, seed=seeds[j], learning=storing)
-        decisions += result.decisions
-        for arm in np.flatnonzero(plan.counted[j]):
-            name = names[plan.candidate[j, arm]]
-            returns[name][plan.voter_of_arm[arm]].append(float(result.scores[arm]))
-    return CandidateReturns(returns, plan.episodes, decisions)
+    def __init__(
+        self, env: ArmsEnv, act_with: ActWith, seed: int, store: ReplayBuffer | None = None
+    ) -> None:
+        self.env = env
+        self.act_with = act_with
+        self.seed = seed
+        self.storing = StoreOnly(store) if store is not None else None
+
+    def __call__(self, candidates: dict[str, Params], plan: EvaluationPlan, round_: int) -> Scored:
+        names = list(candidates)
+        params = [candidates[name] for name in names]
+        returns: dict[str, list[list[float]]] = {n: [[] for _ in range(plan.voters)] for n in names}
+        decisions = 0
+        for j in range(plan.episodes):
+            policy = _AssignedPolicy(self.act_with, params, plan.candidate[j])
+            seed = eval_seed(self.seed, round_, j)
+            result = run_episode(self.env, policy, seed=seed, learning=self.storing)
+            decisions += result.decisions
+            for arm in np.flatnonzero(plan.counted[j]):
+                name = names[plan.candidate[j, arm]]
+                returns[name][plan.voter_of_arm[arm]].append(float(result.scores[arm]))
+        return Scored(returns, plan.episodes, decisions)

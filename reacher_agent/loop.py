@@ -1,7 +1,11 @@
-"""Runs episodes between an environment and a policy; counts, times and learns on schedule.
+"""Runs episodes between an environment and a policy; counts, times and, on schedule, learns.
 
-The loop only moves data: observations to the policy, actions to the environment, transitions
-to the replay, and, when the schedule says so, batches to the learner.
+The loop only moves data: observations to the policy, actions to the environment, and each
+decision's transitions to ``learning``, which is one of two explicit kinds:
+
+- :class:`StoreOnly`: the transitions go into the replay and nothing learns (reward
+  profiling's evaluation rollouts: the paper reuses its check samples for training);
+- :class:`StoreAndLearn`: they go into the replay, and the learner updates on schedule.
 """
 
 from __future__ import annotations
@@ -9,12 +13,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from reacher_agent.ddpg.replay import Batch, ReplayBuffer
-from unity_env.arms import ArmsEnv
+from unity_env.arms import ArmsEnv, ArmStep
 
 
 class Policy(Protocol):
@@ -28,6 +32,8 @@ class Learns(Protocol):
 
 
 class Ticks(Protocol):
+    threads: int  # torch's thread count now
+
     def tick(self) -> None: ...
 
 
@@ -40,26 +46,59 @@ class UpdateSchedule(NamedTuple):
     learning_starts: int
     batch_size: int
 
+    def started(self, replay_size: int) -> bool:
+        """Whether learning has begun (before, the policy warms up with random actions)."""
+        return replay_size >= self.learning_starts
+
     def updates_due(self, decisions_done: int, replay_size: int) -> int:
-        if replay_size < max(self.learning_starts, 1) or decisions_done % self.every:
+        if replay_size == 0 or not self.started(replay_size) or decisions_done % self.every:
             return 0
         return self.gradient_steps
 
 
+class StoreOnly:
+    """Every transition into ``replay``; nothing learns."""
+
+    def __init__(self, replay: ReplayBuffer) -> None:
+        self.replay = replay
+
+    def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
+        """Store one decision's transitions ``[n_arms, ...]``; the losses of updates made."""
+        self.replay.add(obs, actions, step.reward, step.obs, step.terminated)
+        return []
+
+
 @dataclass
-class Learning:
-    """What the loop needs to store and learn while it acts (absent when it only acts).
+class StoreAndLearn:
+    """Every transition into ``replay``; ``learner`` updates on ``schedule`` with batches drawn
+    by ``rng``. ``threads`` is told after each round of updates (it adapts torch's threads)."""
 
-    With ``schedule`` None the loop only stores transitions (reward profiling's evaluation
-    rollouts feed the replay without updating anything).
-    """
-
-    learner: Learns | None
+    learner: Learns
     replay: ReplayBuffer
-    schedule: UpdateSchedule | None
-    rng: np.random.Generator | None  # draws the replay batches
+    schedule: UpdateSchedule
+    rng: np.random.Generator
+    threads: Ticks | None = None
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
-    threads: Ticks | None = None  # told after each round of updates (adapts torch's threads)
+
+    def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
+        self.replay.add(obs, actions, step.reward, step.obs, step.terminated)
+        self.learner.observe(step.obs)
+        self.decisions_done += 1
+        due = self.schedule.updates_due(self.decisions_done, len(self.replay))
+        losses = []
+        for _ in range(due):
+            batch = self.replay.sample(self.schedule.batch_size, self.rng)
+            losses.append(self.learner.update(batch))
+        if due and self.threads is not None:
+            self.threads.tick()
+        return losses
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"rng": self.rng.bit_generator.state, "decisions_done": self.decisions_done}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.rng.bit_generator.state = state["rng"]
+        self.decisions_done = int(state["decisions_done"])
 
 
 @dataclass
@@ -79,10 +118,10 @@ def run_episode(
     env: ArmsEnv,
     policy: Policy,
     seed: int | None,
-    learning: Learning | None = None,
+    learning: StoreOnly | StoreAndLearn | None = None,
     on_step: Callable[[np.ndarray], None] | None = None,
 ) -> EpisodeResult:
-    """Play one episode of every arm; with ``learning``, store and learn as it goes.
+    """Play one episode of every arm; with ``learning``, store (and learn) as it goes.
 
     ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it).
     """
@@ -107,20 +146,14 @@ def run_episode(
             on_step(step.obs)
 
         if learning is not None:
-            learning.replay.add(obs, actions, step.reward, step.obs, step.terminated)
-        if learning is not None and learning.schedule is not None:
-            learning.learner.observe(step.obs)
-            learning.decisions_done += 1
-            due = learning.schedule.updates_due(learning.decisions_done, len(learning.replay))
-            for _ in range(due):
-                batch = learning.replay.sample(learning.schedule.batch_size, learning.rng)
-                for key, value in learning.learner.update(batch).items():
+            losses = learning.record(obs, actions, step)
+            for update in losses:
+                for key, value in update.items():
                     loss_sums[key] = loss_sums.get(key, 0.0) + value
                     loss_counts[key] = loss_counts.get(key, 0) + 1
-            result.updates += due
-            if due and learning.threads is not None:
-                learning.threads.tick()
-            result.learn_time += clock() - t2
+            result.updates += len(losses)
+            if isinstance(learning, StoreAndLearn):
+                result.learn_time += clock() - t2
 
         if (step.terminated | step.truncated).all():
             break

@@ -1,52 +1,57 @@
-"""A run: its folder under the results directory, its counters, and its seeds.
+"""A run's folder checked against ``--resume`` and ``--force``, and its random streams.
 
-Every seed is a pure function of ``train.seed`` and a position (episode, round), so a resumed
-run replays the same goals without saving the environment's random state.
+Every random stream is seeded from ``train.seed`` and a number from one table, :class:`Stream`,
+so streams never overlap by accident; the environment seeds are pure functions of the seed and
+a position (episode, round), so a resumed run replays the same goals without saving the
+environment's random state.
 """
 
 from __future__ import annotations
 
 import shutil
-from collections.abc import Mapping
-from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from reacher_agent import checkpoint as ckpt
-from reacher_agent.config import Config
-from reacher_agent.metrics.jsonl import VISUAL_ONLY
+from reacher_agent.paths import RunPaths
 
 
 class RunError(RuntimeError):
     """A run that cannot start as asked; the message says what to do instead."""
 
 
-@dataclass(frozen=True)
-class RunPaths:
-    root: Path
+class Stream(IntEnum):
+    """The run's random streams: ``numpy.random.default_rng([train.seed, stream])``."""
 
-    @property
-    def config(self) -> Path:
-        return self.root / "config.yaml"
+    NOISE = 1  # every arm's exploration noise
+    REPLAY = 2  # which transitions a batch holds
+    EPISODE_SEEDS = 3  # the environment's seed for each training episode
+    EVAL_SEEDS = 4  # the environment's seeds for each profiling round
+    MIX_LAMBDA = 5  # profiling's mixing weight
+    WARMUP = 6  # the warm-up's uniform actions
 
-    @property
-    def metrics(self) -> Path:
-        return self.root / "metrics.jsonl"
 
-    @property
-    def checkpoints(self) -> Path:
-        return self.root / "checkpoints"
+def rng(seed: int, stream: Stream) -> np.random.Generator:
+    return np.random.default_rng([seed, int(stream)])
 
-    @property
-    def rerun(self) -> Path:
-        return self.root / f"{self.root.name}.rrd"
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The environment seed of training episode ``episode`` (1-based)."""
+    sequence = np.random.SeedSequence([seed, int(Stream.EPISODE_SEEDS), episode])
+    return int(sequence.generate_state(1)[0])
+
+
+def eval_seed(seed: int, round_: int, episode: int) -> int:
+    """The environment seed of evaluation episode ``episode`` of profiling round ``round_``."""
+    sequence = np.random.SeedSequence([seed, int(Stream.EVAL_SEEDS), round_, episode])
+    return int(sequence.generate_state(1)[0])
 
 
 def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
     """The run's folder, checked against ``--resume`` and ``--force``."""
-    paths = RunPaths(Path(results_dir) / run_id)
+    paths = RunPaths.of(results_dir, run_id)
     has_data = paths.metrics.exists() or paths.checkpoints.exists()
     if resume:
         if not ckpt.list_checkpoints(paths.checkpoints):
@@ -63,57 +68,3 @@ def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Ru
         shutil.rmtree(paths.root)
     paths.root.mkdir(parents=True, exist_ok=True)
     return paths
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The environment seed of episode ``episode`` (1-based): a pure function of the run seed,
-    so a resumed run replays the same goals without saving the environment's RNG."""
-    return int(np.random.SeedSequence([seed, 3, episode]).generate_state(1)[0])
-
-
-def exploration_sigma(config: Config, episode: int) -> float:
-    """The OU noise scale of training episode ``episode`` (1-based)."""
-    d = config.ddpg
-    return max(d.ou_sigma_min, d.ou_sigma * d.ou_sigma_decay ** (episode - 1))
-
-
-def eval_seed(seed: int, round_: int, episode: int) -> int:
-    """The environment seed of evaluation episode ``episode`` of profiling round ``round_``."""
-    return int(np.random.SeedSequence([seed, 4, round_, episode]).generate_state(1)[0])
-
-
-@dataclass
-class Progress:
-    """Counters that a checkpoint carries over."""
-
-    episode: int = 0  # completed episodes
-    decisions: int = 0
-    wall_time: float = 0.0
-    solved_episode: int | None = None
-    metrics_lines: int = 0
-
-    def __post_init__(self) -> None:
-        self.score_means: list[float] = []
-
-
-@dataclass
-class TrainSummary:
-    paths: RunPaths
-    episodes: int
-    solved_episode: int | None
-    interrupted: bool
-    last_checkpoint: Path | None
-
-
-class LineCounter:
-    """Counts the lines written to metrics.jsonl, so a checkpoint knows where it stands."""
-
-    def __init__(self, progress: Progress) -> None:
-        self.progress = progress
-
-    def write(self, record: Mapping[str, Any]) -> None:
-        if record.get("event") not in VISUAL_ONLY:
-            self.progress.metrics_lines += 1
-
-    def close(self) -> None:
-        pass

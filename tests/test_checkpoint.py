@@ -1,5 +1,7 @@
 """Checkpoint files: round trip, atomic folders, last K kept, clear errors."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -65,7 +67,9 @@ def test_foreign_files_are_refused(tmp_path):
     with pytest.raises(ckpt.CheckpointError, match="not a reacher-agent checkpoint"):
         ckpt.load_checkpoint(tmp_path / "other.pt")
     torch.save({"format": ckpt.FORMAT, "version": 99}, tmp_path / "future.pt")
-    with pytest.raises(ckpt.CheckpointError, match="format version 99"):
+    with pytest.raises(
+        ckpt.CheckpointError, match="format version 99; this reacher-agent reads versions 1 and 2"
+    ):
         ckpt.load_checkpoint(tmp_path / "future.pt")
     with pytest.raises(ckpt.CheckpointError, match="state.pt is missing"):
         ckpt.load_checkpoint(tmp_path / "nowhere")
@@ -79,3 +83,30 @@ def test_pickled_objects_are_not_loaded(tmp_path):
     torch.save({"format": ckpt.FORMAT, "version": ckpt.VERSION, "x": Evil()}, tmp_path / "e.pt")
     with pytest.raises(ckpt.CheckpointError, match="corrupt or not a reacher-agent checkpoint"):
         ckpt.load_checkpoint(tmp_path / "e.pt")
+
+
+V1_RUN = Path(__file__).parent / "data" / "v1-run"
+
+
+def test_a_version_1_checkpoint_is_read_in_todays_layout():
+    # written by reacher-agent before the Trainer (one flat dict, the config inside)
+    state = ckpt.load_checkpoint(V1_RUN / "checkpoints" / "episode-000002")
+    assert state["version"] == ckpt.VERSION
+    assert set(state) >= {"trainer", "learner", "policy", "learning", "profiler"}
+    assert state["trainer"]["episode"] == 2 and state["trainer"]["recording_id"] is None
+    assert set(state["policy"]) == {"noise", "warmup_rng"}
+    assert state["learning"]["decisions_done"] == 2000 and state["profiler"]["rounds"] == 2
+
+
+def test_a_version_1_checkpoint_missing_a_part_is_refused(tmp_path):
+    old = torch.load(V1_RUN / "checkpoints" / "episode-000002" / "state.pt", weights_only=True)
+    del old["noise"]
+    torch.save(old, tmp_path / "state.pt")
+    with pytest.raises(ckpt.CheckpointError, match="version-1 checkpoint without 'noise'"):
+        ckpt.load_checkpoint(tmp_path)
+
+
+def test_find_checkpoint_gives_the_run_of_a_checkpoint_or_run_folder():
+    checkpoint, run = ckpt.find_checkpoint(V1_RUN)
+    assert checkpoint.name == "episode-000002" and run.config == V1_RUN / "config.yaml"
+    assert ckpt.find_checkpoint(checkpoint) == (checkpoint, run)

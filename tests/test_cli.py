@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -9,6 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from reacher_agent.metrics.jsonl import read_records
 
 BIN = Path(sys.executable).parent
 DATA = Path(__file__).parent / "data"
@@ -31,13 +34,13 @@ def train(tmp_path, *args, check=True):
 
 
 def records(run_dir, event="episode"):
-    lines = (Path(run_dir) / "metrics.jsonl").read_text().splitlines()
-    return [r for r in map(json.loads, lines) if r["event"] == event]
+    return read_records(Path(run_dir) / "metrics.jsonl", event)
 
 
 def curve(run_dir):
     """What must not change between a run and its resumed twin (not the times)."""
-    keep = ("episode", "scores", "score_mean", "score_avg100", "env_steps", "updates", "losses")
+    keep = ("episode", "scores", "score_mean", "score_trailing_mean", "env_steps", "updates",
+            "losses")  # fmt: skip
     return [{k: r[k] for k in keep} for r in records(run_dir)]
 
 
@@ -261,7 +264,8 @@ def golden_run(tmp_path):
     keep = ("episode", "scores", "score_mean", "env_steps", "updates", "losses")
     return {
         "episodes": [
-            {**{k: r[k] for k in keep}, "trailing_mean": r["score_avg100"]} for r in records(run)
+            {**{k: r[k] for k in keep}, "trailing_mean": r["score_trailing_mean"]}
+            for r in records(run)
         ],
         "rounds": [
             {k: r[k] for k in ("round", "episode", "lambda", "scores", "ballots", "winner")}
@@ -282,3 +286,12 @@ def test_the_same_seed_gives_the_recorded_curve_bit_for_bit(tmp_path):
     run = golden_run(tmp_path)
     assert len(run["episodes"]) == 5 and [r["episode"] for r in run["rounds"]] == [2, 4]
     assert run == recorded["run"]
+
+
+def test_a_run_checkpointed_by_an_earlier_version_resumes(tmp_path):
+    shutil.copytree(DATA / "v1-run", tmp_path / "v1")
+    result = train(tmp_path, "--run-id", "v1", "--resume", "--episodes", "3")
+    assert "resumed from" in result.stderr
+    assert [r["episode"] for r in records(tmp_path / "v1")] == [1, 2, 3]
+    assert [r["round"] for r in records(tmp_path / "v1", "profiling")] == [1, 2, 3]
+    assert "score_trailing_mean" in records(tmp_path / "v1")[0]  # old names read as today's

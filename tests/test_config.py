@@ -126,12 +126,3 @@ def test_resolved_config_round_trips_through_yaml(tmp_path):
 def test_a_bare_yaml_off_means_off():
     assert build_config({"rerun": {"mode": False}}).rerun.mode == "off"
     assert build_config(apply_overrides({}, ["rerun.mode=off"])).rerun.mode == "off"
-
-
-def test_exploration_noise_decays_per_episode_down_to_its_floor():
-    from reacher_agent.run import exploration_sigma
-
-    config = build_config({"ddpg": {"ou_sigma": 0.2, "ou_sigma_decay": 0.5, "ou_sigma_min": 0.03}})
-    assert [exploration_sigma(config, e) for e in (1, 2, 3, 4)] == [0.2, 0.1, 0.05, 0.03]
-    assert exploration_sigma(Config(), 1) == 0.2  # the paper's sigma, at first
-    assert exploration_sigma(Config(), 500) == 0.05

@@ -14,12 +14,12 @@ from reacher_agent.consensus import (
     RewardProfiler,
     Scored,
     mix,
+    plan_evaluation,
     snapshot,
     split_voters,
     vote,
 )
 from reacher_agent.ddpg.learner import Learner
-from reacher_agent.evaluation import plan_evaluation
 
 # -- voting ---------------------------------------------------------------------------------
 
@@ -99,7 +99,8 @@ def test_voters_split_the_arms_and_need_enough_of_them():
     assert [len(p) for p in parts] == [4] * 5
     assert sorted(np.concatenate(parts).tolist()) == list(range(20))
     assert [len(p) for p in split_voters(7, 3)] == [3, 2, 2]
-    with pytest.raises(ValueError, match="5 voters need at least 5 arms; the env has 4"):
+    with pytest.raises(ValueError, match="5 voters need at least 5 arms, one of their own each; "
+                       "the environment has 4"):  # fmt: skip
         split_voters(4, 5)
 
 
@@ -204,31 +205,32 @@ def test_lambda_fixed_or_beta_clipped():
 # -- profiling rounds with a fake evaluator --------------------------------------------------
 
 
-class FakeEvaluator:
+class FakeRollouts:
     """Scores a candidate by its first weight, so the tests decide who should win."""
 
-    def __init__(self, voters=5, e=5):
-        self.voters, self.e, self.calls = voters, e, []
+    def __init__(self, e=5):
+        self.e, self.calls = e, []
 
-    def __call__(self, candidates, round_):
-        self.calls.append((round_, sorted(candidates)))
+    def __call__(self, candidates, plan, round_):
+        self.calls.append((round_, sorted(candidates), plan.episodes))
         returns = {
-            name: [[float(params["w"][0])] * self.e for _ in range(self.voters)]
+            name: [[float(params["w"][0])] * self.e for _ in range(plan.voters)]
             for name, params in candidates.items()
         }
-        return Scored(returns, episodes=4, decisions=4000)
+        return Scored(returns, episodes=plan.episodes, decisions=1000 * plan.episodes)
 
 
-def make_profiler(variant, start, lam=0.5):
+def make_profiler(variant, start, lam=0.5, arms=20, voters=5):
     box = {"params": {"w": torch.tensor([start])}}
-    evaluator = FakeEvaluator()
+    rollouts = FakeRollouts()
     profiler = RewardProfiler(
-        variant, 50, MixLambda(fixed=lam), np.random.default_rng(0),
+        variant, 50, num_arms=arms, voters=voters, eval_episodes=5,
+        mix_lambda=MixLambda(fixed=lam), rng=np.random.default_rng(0),
         get_params=lambda: box["params"],
         set_params=lambda p: box.__setitem__("params", snapshot(p)),
-        evaluate=evaluator,
+        rollouts=rollouts,
     )  # fmt: skip
-    return profiler, box, evaluator
+    return profiler, box, rollouts
 
 
 @pytest.mark.parametrize("variant", ["lookback", "mixup", "three_points"])
@@ -237,7 +239,8 @@ def test_a_better_new_policy_is_taken_and_a_worse_one_refused(variant):
     assert not profiler.due(49) and profiler.due(50) and not profiler.due(0)
     box["params"] = {"w": torch.tensor([30.0])}  # the learner improved
     result = profiler.run_round(50)
-    assert evaluator.calls[-1] == (1, sorted(VARIANT_CANDIDATES[variant]))
+    episodes = {"lookback": 3, "mixup": 3, "three_points": 4}[variant]  # the plan, 20 arms
+    assert evaluator.calls[-1] == (1, sorted(VARIANT_CANDIDATES[variant]), episodes)
     expected = {"lookback": "new", "mixup": "mix", "three_points": "new"}[variant]
     assert result.vote.winner == expected
     accepted = float(box["params"]["w"][0])
@@ -246,14 +249,14 @@ def test_a_better_new_policy_is_taken_and_a_worse_one_refused(variant):
     result = profiler.run_round(100)
     assert result.vote.winner == "old"
     assert float(box["params"]["w"][0]) == accepted  # the collapse is undone
-    assert result.vote.ballots["old"] == 5 and result.eval_episodes == 4
+    assert result.vote.ballots["old"] == 5 and result.eval_episodes == episodes
 
 
 def test_three_points_takes_the_mix_when_it_is_best():
     profiler, box, _ = make_profiler("three_points", start=10.0, lam=0.5)
     # new is worse than old, the mix is better than both? With a linear score the mix lies
     # between, so make the score peak in the middle.
-    profiler.evaluate = lambda c, r: Scored(
+    profiler.rollouts = lambda c, plan, r: Scored(
         {n: [[-abs(float(p["w"][0]) - 15.0)]] * 5 for n, p in c.items()}, 4, 4000
     )
     box["params"] = {"w": torch.tensor([22.0])}
@@ -261,10 +264,15 @@ def test_three_points_takes_the_mix_when_it_is_best():
     assert float(box["params"]["w"][0]) == 16.0
 
 
-def test_vanilla_never_evaluates():
-    profiler, _, evaluator = make_profiler("vanilla", start=1.0)
+def test_vanilla_never_evaluates_and_needs_no_voters():
+    profiler, _, evaluator = make_profiler("vanilla", start=1.0, arms=2, voters=5)
     assert not any(profiler.due(e) for e in range(0, 500, 10))
-    assert evaluator.calls == [] and profiler.accepted is None
+    assert evaluator.calls == [] and profiler.accepted is None and profiler.plan is None
+
+
+def test_the_profiler_checks_that_every_voter_has_an_arm_of_its_own():
+    with pytest.raises(ValueError, match="5 voters need at least 5 arms.*has 4"):
+        make_profiler("three_points", start=1.0, arms=4, voters=5)
 
 
 def test_profiler_state_round_trip():

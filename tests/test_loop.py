@@ -3,7 +3,7 @@
 import numpy as np
 
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.loop import Learning, UpdateSchedule, run_episode
+from reacher_agent.loop import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
 from unity_env.arms import ArmStep
 
 
@@ -39,6 +39,14 @@ class ConstantPolicy:
         return np.full((len(obs), 1), 0.5, dtype=np.float32)
 
 
+class Ticks:
+    threads = 1
+    count = 0
+
+    def tick(self):
+        self.count += 1
+
+
 class RecordingLearner:
     def __init__(self):
         self.seen, self.batches = [], []
@@ -54,8 +62,11 @@ class RecordingLearner:
 def test_schedule():
     schedule = UpdateSchedule(every=2, gradient_steps=3, learning_starts=10, batch_size=4)
     assert schedule.updates_due(decisions_done=2, replay_size=9) == 0  # not enough data
+    assert not schedule.started(9) and schedule.started(10)
     assert schedule.updates_due(decisions_done=3, replay_size=50) == 0  # not on the beat
     assert schedule.updates_due(decisions_done=4, replay_size=50) == 3
+    at_once = UpdateSchedule(every=1, gradient_steps=1, learning_starts=0, batch_size=4)
+    assert at_once.started(0) and at_once.updates_due(1, replay_size=0) == 0  # nothing to draw
 
 
 def test_episode_without_learning_only_acts():
@@ -69,11 +80,12 @@ def test_episode_without_learning_only_acts():
 def test_episode_with_learning_stores_every_arm_and_updates_on_schedule():
     env, learner = CountingEnv(), RecordingLearner()
     replay = ReplayBuffer(100, 2, 1)
-    learning = Learning(
+    learning = StoreAndLearn(
         learner,
         replay,
         UpdateSchedule(every=2, gradient_steps=1, learning_starts=6, batch_size=4),
         np.random.default_rng(0),
+        threads=(ticks := Ticks()),
     )
     result = run_episode(env, ConstantPolicy(), seed=0, learning=learning)
     assert len(replay) == 15  # 5 decisions x 3 arms
@@ -85,3 +97,25 @@ def test_episode_with_learning_stores_every_arm_and_updates_on_schedule():
     assert all(len(b.obs) == 4 for b in learner.batches)
     assert len(learner.seen) == 5 and learning.decisions_done == 5
     assert result.losses == {"critic_loss": 1.0, "q": 2.0}
+    assert ticks.count == 2  # told after each round of updates
+    assert result.learn_time > 0
+
+
+def test_store_only_keeps_the_transitions_and_learns_nothing():
+    replay = ReplayBuffer(100, 2, 1)
+    result = run_episode(CountingEnv(), ConstantPolicy(), seed=0, learning=StoreOnly(replay))
+    assert len(replay) == 15 and result.updates == 0 and result.losses == {}
+    assert result.learn_time == 0.0
+
+
+def test_learning_state_round_trip():
+    make = lambda: StoreAndLearn(  # noqa: E731
+        RecordingLearner(), ReplayBuffer(100, 2, 1),
+        UpdateSchedule(1, 1, 1, 4), np.random.default_rng(3),
+    )  # fmt: skip
+    first = make()
+    first.rng.random(5)
+    first.decisions_done = 17
+    second = make()
+    second.load_state_dict(first.state_dict())
+    assert second.decisions_done == 17 and second.rng.random() == first.rng.random()

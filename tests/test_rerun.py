@@ -1,21 +1,20 @@
 """The Rerun dashboard: the recording read back, resumed runs, and the web viewer as a browser
 shows it."""
 
-import json
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import psutil
 import pytest
 import rerun.chunk as rc
 from browser import Browser, chromium_path, count_color, save_png
 
-from reacher_agent.metrics.rerun_sink import RerunSink, arm_geometry
-from unity_env.standin import StandinReacher
+from reacher_agent.checkpoint import load_checkpoint
+from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.metrics.rerun_sink import RerunSink
 
 BIN = Path(sys.executable).parent
 FAST = [
@@ -35,8 +34,7 @@ def train(tmp_path, *args):
 
 
 def metrics(run, event):
-    lines = (run / "metrics.jsonl").read_text().splitlines()
-    return [r for r in map(json.loads, lines) if r["event"] == event]
+    return read_records(run / "metrics.jsonl", event)
 
 
 def recording(path):
@@ -74,10 +72,10 @@ def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_
     drawn = [ep for ep, _ in rows["/scene/links"]]
     assert {ep: drawn.count(ep) for ep in set(drawn)} == {1: 250, 2: 250, 3: 250}
     [store] = reader.recordings()
-    assert (
-        store.recording_id
-        == (run / "config.yaml").read_text().split("recording_id: ")[1].split()[0]
-    )
+    # the id is run state, kept in the checkpoints for a resumed run, not in the config
+    state = load_checkpoint(run / "checkpoints" / "episode-000003")
+    assert store.recording_id == state["trainer"]["recording_id"] and store.recording_id[:2] == "r-"
+    assert "recording_id: null" in (run / "config.yaml").read_text()
     # the default blueprint travels with the recording
     [blueprint] = reader.blueprints()
     names = set()
@@ -103,19 +101,11 @@ def test_rerun_off_writes_no_recording(tmp_path):
     assert not (tmp_path / "off" / "off.rrd").exists()
 
 
-def test_arms_are_reconstructed_from_the_observations_alone():
-    obs = StandinReacher(num_arms=2).reset(seed=0)
-    g = arm_geometry(obs)
-    np.testing.assert_allclose(g["shoulder"], [[0, 0.02, 0]] * 2, atol=1e-5)
-    np.testing.assert_allclose(g["elbow"], [[0, -7, 0]] * 2, atol=1e-5)
-    np.testing.assert_allclose(g["hand"], [[0, -13, 0]] * 2, atol=1e-5)
-    np.testing.assert_allclose(g["goal"], obs[:, 26:29])
-
-
 def episode_record(e):
     return {
         "event": "episode", "episode": e, "env_steps": 1000 * e,
-        "scores": [0.9 * e, e, 0.8 * e, 1.1 * e], "score_mean": 0.95 * e, "score_avg100": 0.5 * e,
+        "scores": [0.9 * e, e, 0.8 * e, 1.1 * e], "score_mean": 0.95 * e,
+        "score_trailing_mean": 0.5 * e,
         "episode_time": 5.0, "decisions": 1000, "time": {"env": 0.5, "act": 0.3, "learn": 4.2},
         "losses": {"critic_loss": 0.01, "q": 1.0, "actor_loss": -1.0},
     }  # fmt: skip

@@ -26,6 +26,26 @@ class EnvironmentCrashed(RuntimeError):
     """The environment died mid-episode; ``restart()`` brings it back (the episode is lost)."""
 
 
+class RestartBudget:
+    """How often a crashed environment may be restarted over a run (``env.unity.max_restarts``,
+    as ``mlagents-learn --max-lifetime-restarts``)."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+
+    def spend(self, error: EnvironmentCrashed) -> int:
+        """Take one restart for ``error``; the number taken so far. When none is left, raises
+        :class:`EnvironmentCrashed` saying so."""
+        if self.used >= self.limit:
+            raise EnvironmentCrashed(
+                f"the environment crashed again ({error}); it was restarted {self.used} times "
+                f"already (env.unity.max_restarts). Resume with --resume once it is fixed."
+            ) from None
+        self.used += 1
+        return self.used
+
+
 class ArmStep(NamedTuple):
     """What one decision step returns, one row per arm in :attr:`ArmsEnv.agent_ids` order."""
 

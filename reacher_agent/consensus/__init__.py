@@ -2,17 +2,21 @@
 parameter snapshots: no DDPG class, no environment."""
 
 from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, mix, snapshot
-from reacher_agent.consensus.profiler import RewardProfiler, RoundResult, Scored
+from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
+from reacher_agent.consensus.profiler import RewardProfiler, Rollouts, RoundResult, Scored
 from reacher_agent.consensus.voting import Vote, split_voters, vote
 
 __all__ = [
     "VARIANT_CANDIDATES",
+    "EvaluationPlan",
     "MixLambda",
     "RewardProfiler",
+    "Rollouts",
     "RoundResult",
     "Scored",
     "Vote",
     "mix",
+    "plan_evaluation",
     "snapshot",
     "split_voters",
     "vote",

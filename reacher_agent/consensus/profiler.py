@@ -2,12 +2,12 @@
 
 Each round: ``old`` is the parameter set accepted at the previous round (the initial one at the
 first), ``new`` the learner's current one, ``mix = lambda * new + (1 - lambda) * old``. The
-variant's candidates are scored by evaluation rollouts, the voters decide
-(:mod:`reacher_agent.consensus.voting`), and the winner becomes the learner's parameters and the
-next round's ``old``.
+variant's candidates are run by the rollouts on the plan (:mod:`reacher_agent.consensus.plan`),
+the voters decide (:mod:`reacher_agent.consensus.voting`), and the winner becomes the learner's
+parameters and the next round's ``old``. ``vanilla`` has no candidates: it never holds a round.
 
 The profiler is algorithm-agnostic: it is given a way to take a copy of the parameters, a way to
-load parameters, and a way to score candidates; it knows nothing of DDPG or TD3.
+load parameters, and rollouts that score candidates; it knows nothing of DDPG or TD3.
 """
 
 from __future__ import annotations
@@ -19,18 +19,20 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, Params, mix, snapshot
-from reacher_agent.consensus.voting import Vote, vote
+from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
+from reacher_agent.consensus.voting import Vote, split_voters, vote
 
 
 class Scored(NamedTuple):
-    """What an evaluation returns: candidate -> per voter -> returns, and what it cost."""
+    """What rollouts return: candidate -> per voter -> its counted returns, and the cost."""
 
     returns: dict[str, list[list[float]]]
-    episodes: int
-    decisions: int
+    episodes: int  # environment episodes run
+    decisions: int  # environment decisions taken
 
 
-Evaluate = Callable[[dict[str, Params], int], Scored]  # (candidates, round) -> Scored
+# (candidates by name, the plan, the round number) -> their returns
+Rollouts = Callable[[dict[str, Params], EvaluationPlan, int], Scored]
 
 
 class RoundResult(NamedTuple):
@@ -49,50 +51,62 @@ class RewardProfiler:
     Args:
         variant: ``vanilla`` (never evaluates), ``lookback``, ``mixup`` or ``three_points``.
         every_episodes: training episodes between rounds.
+        num_arms: arms in the environment, split among the voters (each needs one of its own).
+        voters: how many voters.
+        eval_episodes: returns per voter and candidate (E).
         mix_lambda: the mixing weight, fixed or drawn per round.
         rng: draws lambda; saved in checkpoints.
         get_params: a copy of the parameters in scope.
         set_params: load parameters in scope into the learner.
-        evaluate: scores candidates (see :data:`Evaluate`).
+        rollouts: scores candidates on a plan (see :data:`Rollouts`).
     """
 
     def __init__(
         self,
         variant: str,
         every_episodes: int,
+        num_arms: int,
+        voters: int,
+        eval_episodes: int,
         mix_lambda: MixLambda,
         rng: np.random.Generator,
         get_params: Callable[[], Params],
         set_params: Callable[[Params], None],
-        evaluate: Evaluate,
+        rollouts: Rollouts,
     ) -> None:
         if variant not in VARIANT_CANDIDATES:
             raise ValueError(f"unknown profiling variant {variant!r}")
         self.variant = variant
+        self.candidates = VARIANT_CANDIDATES[variant]
         self.every_episodes = every_episodes
         self.mix_lambda = mix_lambda
         self.rng = rng
         self.get_params = get_params
         self.set_params = set_params
-        self.evaluate = evaluate
+        self.rollouts = rollouts
         self.rounds = 0
-        self.accepted: Params | None = None if variant == "vanilla" else snapshot(get_params())
+        self.accepted: Params | None = None
+        self.plan: EvaluationPlan | None = None
+        if self.candidates:  # vanilla holds no rounds and needs no voters
+            voter_arms = split_voters(num_arms, voters)
+            self.plan = plan_evaluation(voter_arms, len(self.candidates), eval_episodes)
+            self.accepted = snapshot(get_params())
 
     def due(self, episode: int) -> bool:
-        return self.variant != "vanilla" and episode > 0 and episode % self.every_episodes == 0
+        return self.plan is not None and episode > 0 and episode % self.every_episodes == 0
 
     def run_round(self, episode: int) -> RoundResult:
         """Compare the candidates, load the winner, remember it as the next ``old``."""
-        assert self.accepted is not None
+        assert self.plan is not None and self.accepted is not None
         started = time.perf_counter()
         number = self.rounds + 1
         old, new = self.accepted, snapshot(self.get_params())
         lam = self.mix_lambda.draw(self.rng)
         pool = {"old": old, "new": new}
-        if "mix" in VARIANT_CANDIDATES[self.variant]:
+        if "mix" in self.candidates:
             pool["mix"] = mix(new, old, lam)
-        candidates = {name: pool[name] for name in VARIANT_CANDIDATES[self.variant]}
-        scored = self.evaluate(candidates, number)  # if this fails, nothing has changed
+        candidates = {name: pool[name] for name in self.candidates}
+        scored = self.rollouts(candidates, self.plan, number)  # if this fails, nothing changed
         decision = vote(scored.returns)
         winner = candidates[decision.winner]
         self.set_params(winner)

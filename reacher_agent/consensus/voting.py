@@ -28,7 +28,10 @@ def split_voters(num_arms: int, voters: int) -> list[np.ndarray]:
     if voters < 1:
         raise ValueError(f"need at least one voter, got {voters}")
     if voters > num_arms:
-        raise ValueError(f"{voters} voters need at least {voters} arms; the env has {num_arms}")
+        raise ValueError(
+            f"{voters} voters need at least {voters} arms, one of their own each; "
+            f"the environment has {num_arms}"
+        )
     return [np.asarray(part) for part in np.array_split(np.arange(num_arms), voters)]
 
 

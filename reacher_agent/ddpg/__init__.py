@@ -5,7 +5,15 @@ Parameters and replay are shared by all arms; exploration noise is per arm.
 
 from reacher_agent.ddpg.learner import Learner
 from reacher_agent.ddpg.noise import OUNoise
-from reacher_agent.ddpg.policy import NoisyPolicy
+from reacher_agent.ddpg.policy import ExplorationPolicy, GreedyPolicy, NoiseSchedule
 from reacher_agent.ddpg.replay import Batch, ReplayBuffer
 
-__all__ = ["Batch", "Learner", "NoisyPolicy", "OUNoise", "ReplayBuffer"]
+__all__ = [
+    "Batch",
+    "ExplorationPolicy",
+    "GreedyPolicy",
+    "Learner",
+    "NoiseSchedule",
+    "OUNoise",
+    "ReplayBuffer",
+]

@@ -1,9 +1,9 @@
 """Decentralized acting: every arm maps its own observation through the shared actor and adds
-its own exploration noise."""
+its own exploration noise; the policy owns its warm-up and its noise schedule."""
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -14,33 +14,75 @@ class ActsOnArrays(Protocol):
     def act(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-class NoisyPolicy:
-    """``clip(actor(obs_i) + noise_i, -1, 1)`` for each arm ``i``; or, while ``uniform`` is
-    set (the warm-up before learning starts), uniformly random actions.
+class NoiseSchedule(NamedTuple):
+    """The noise scale of training episode ``episode`` (1-based): ``start``, shrinking by
+    ``decay`` per episode down to ``floor``."""
+
+    start: float
+    decay: float
+    floor: float
+
+    def sigma(self, episode: int) -> float:
+        return max(self.floor, self.start * self.decay ** (episode - 1))
+
+
+class ExplorationPolicy:
+    """``clip(actor(obs_i) + noise_i, -1, 1)`` for each arm ``i``; during the warm-up (before
+    learning starts), uniformly random actions.
 
     Args:
         learner: anything with ``act(obs [n, obs_dim]) -> actions [n, act_dim]``.
-        noise: one noise process per arm; ``None`` acts deterministically (evaluation).
+        noise: one noise process per arm.
+        schedule: the noise scale per episode.
         rng: draws the warm-up's uniform actions.
+
+    Call :meth:`start_episode` before each training episode.
     """
 
     def __init__(
-        self, learner: ActsOnArrays, noise: OUNoise | None, rng: np.random.Generator | None = None
+        self,
+        learner: ActsOnArrays,
+        noise: OUNoise,
+        schedule: NoiseSchedule,
+        rng: np.random.Generator,
     ) -> None:
         self.learner = learner
         self.noise = noise
+        self.schedule = schedule
         self.rng = rng
-        self.uniform = False
+        self.warming_up = False
+
+    def start_episode(self, episode: int, warming_up: bool) -> None:
+        """Set up training episode ``episode`` (1-based): its noise scale, and whether it is
+        played with random actions (``warming_up``: learning has not started)."""
+        self.noise.sigma = self.schedule.sigma(episode)
+        self.warming_up = warming_up
 
     def reset(self) -> None:
-        if self.noise is not None:
-            self.noise.reset()
+        self.noise.reset()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if self.uniform:  # the warm-up, a training mode: there is a noise process per arm
-            assert self.rng is not None and self.noise is not None
+        if self.warming_up:
             return self.rng.uniform(-1.0, 1.0, size=self.noise.state.shape).astype(np.float32)
         actions = self.learner.act(obs)
-        if self.noise is None:
-            return actions
         return np.clip(actions + self.noise.sample(), -1.0, 1.0).astype(np.float32)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"noise": self.noise.state_dict(), "warmup_rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.noise.load_state_dict(state["noise"])
+        self.rng.bit_generator.state = state["warmup_rng"]
+
+
+class GreedyPolicy:
+    """The learner's deterministic actions, no noise (evaluation)."""
+
+    def __init__(self, learner: ActsOnArrays) -> None:
+        self.learner = learner
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.learner.act(obs)

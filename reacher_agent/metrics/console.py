@@ -15,14 +15,20 @@ class ConsoleSink:
     Args:
         total_episodes: the run's episode budget (the bar's length).
         start_episode: episodes already done (a resumed run).
+        window: episodes in the trailing mean shown (``train.solved_window``).
         stream: where to write; standard error by default.
     """
 
     def __init__(
-        self, total_episodes: int, start_episode: int = 0, stream: TextIO | None = None
+        self,
+        total_episodes: int,
+        start_episode: int = 0,
+        window: int = 100,
+        stream: TextIO | None = None,
     ) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.total = total_episodes
+        self.trailing = f"avg{window}"
         self.bar = None
         if self.stream.isatty():
             self.bar = tqdm(
@@ -44,9 +50,11 @@ class ConsoleSink:
         rate = r["decisions"] / max(r["episode_time"], 1e-9)
         if self.bar is not None:
             self.bar.set_postfix(
-                score=f"{r['score_mean']:.2f}",
-                avg100=f"{r['score_avg100']:.2f}",
-                steps_s=f"{rate:.0f}",
+                {
+                    "score": f"{r['score_mean']:.2f}",
+                    self.trailing: f"{r['score_trailing_mean']:.2f}",
+                    "steps_s": f"{rate:.0f}",
+                },
                 refresh=False,
             )
             self.bar.update(1)
@@ -54,7 +62,7 @@ class ConsoleSink:
         t = r["time"]
         self._line(
             f"episode {r['episode']}/{self.total}  score {r['score_mean']:6.2f}  "
-            f"avg100 {r['score_avg100']:6.2f}  {rate:5.0f} steps/s  "
+            f"{self.trailing} {r['score_trailing_mean']:6.2f}  {rate:5.0f} steps/s  "
             f"(env {t['env']:.1f}s, act {t['act']:.1f}s, learn {t['learn']:.1f}s)"
         )
 

@@ -8,13 +8,22 @@ from pathlib import Path
 from typing import Any
 
 VISUAL_ONLY = ("frame",)  # records that carry arrays for drawing, not metrics
+# names that earlier versions wrote, and what they are called now
+RENAMED = {"score_avg100": "score_trailing_mean"}
 
 
 class JsonlSink:
-    """Appends each record as a line of JSON to ``path`` and flushes it."""
+    """Appends each record as a line of JSON to ``path`` and flushes it.
 
-    def __init__(self, path: Path) -> None:
+    Args:
+        path: the file (appended to).
+        lines: lines already in it (a resumed run); :attr:`lines` counts on from there, so a
+            checkpoint knows where the file stood.
+    """
+
+    def __init__(self, path: Path, lines: int = 0) -> None:
         self.path = Path(path)
+        self.lines = lines
         self._file = open(self.path, "a", encoding="utf-8")
 
     def write(self, record: Mapping[str, Any]) -> None:
@@ -22,18 +31,23 @@ class JsonlSink:
             return
         self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
         self._file.flush()
+        self.lines += 1
 
     def close(self) -> None:
         self._file.close()
 
 
 def read_records(path: Path, event: str | None = None) -> list[dict[str, Any]]:
-    """The records of a metrics file, optionally only those of one ``event``."""
+    """The records of a metrics file, optionally only those of one ``event``; records written
+    by earlier versions come with today's names (:data:`RENAMED`)."""
     records = []
     with open(path, encoding="utf-8") as f:
         for line in f:
             if line.strip():
                 record = json.loads(line)
+                for old, new in RENAMED.items():
+                    if old in record and new not in record:
+                        record[new] = record.pop(old)
                 if event is None or record.get("event") == event:
                     records.append(record)
     return records

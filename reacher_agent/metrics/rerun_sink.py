@@ -27,13 +27,12 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from unity_env.geometry import arm_points
+from unity_env.spec import HAND_RADIUS
+
 APPLICATION_ID = "reacher-agent"
 CANDIDATE_COLORS = {"old": [150, 150, 150], "new": [66, 133, 244], "mix": [244, 160, 0]}
 ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
-UPPER_CENTRE_TO_ELBOW = 3.0
-SHOULDER_TO_UPPER_CENTRE = 4.02
-LOWER_CENTRE_TO_HAND = 3.0
-HAND_RADIUS = 1.0
 
 
 def _start_web_viewer(bind: str, grpc_port: int, web_port: int) -> subprocess.Popen:
@@ -87,25 +86,6 @@ def blueprint(num_arms: int) -> rrb.Blueprint:
     )
 
 
-def _rotate_y_axis(quat_xyzw: np.ndarray) -> np.ndarray:
-    x, y, z, w = quat_xyzw.T
-    return np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], axis=1)
-
-
-def arm_geometry(obs: np.ndarray) -> dict[str, np.ndarray]:
-    """Shoulder, elbow, hand and goal ``[n_arms, 3]`` (relative to each root) from the 33
-    observations alone, so a Unity build is drawn as the stand-in is."""
-    obs = np.asarray(obs, dtype=np.float64)[:, :33]
-    upper_dir = _rotate_y_axis(obs[:, 3:7])
-    lower_dir = _rotate_y_axis(obs[:, 16:20])
-    return {
-        "shoulder": obs[:, 0:3] - SHOULDER_TO_UPPER_CENTRE * upper_dir,
-        "elbow": obs[:, 0:3] + UPPER_CENTRE_TO_ELBOW * upper_dir,
-        "hand": obs[:, 13:16] + LOWER_CENTRE_TO_HAND * lower_dir,
-        "goal": obs[:, 26:29],
-    }
-
-
 def layout(num_arms: int) -> np.ndarray:
     """Where arm ``i`` is drawn: a square grid in the x-z plane."""
     side = int(np.ceil(np.sqrt(num_arms)))
@@ -125,6 +105,8 @@ class RerunSink:
         bind: the address ``serve`` listens on (loopback unless told otherwise).
         web_port, grpc_port: the ports ``serve`` opens (``spawn`` uses ``grpc_port``).
         goal_radius: drawn size of the goals.
+        solved_score, window: the solved line, and how many episodes the trailing mean takes
+            (``train.solved_score``, ``train.solved_window``).
         history: records already in metrics.jsonl (a resumed run logs them again, so that the
             recording holds the whole run).
     """
@@ -140,11 +122,15 @@ class RerunSink:
         web_port: int = 9090,
         grpc_port: int = 9876,
         goal_radius: float = 2.5,
+        solved_score: float = 30.0,
+        window: int = 100,
         history: Iterable[Mapping[str, Any]] = (),
     ) -> None:
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
         self.num_arms = num_arms
         self.goal_radius = goal_radius
+        self.solved_score = solved_score
+        self.window = window
         self.origins = layout(num_arms)
         self.viewer_url: str | None = None
         self._server: subprocess.Popen | None = None
@@ -171,10 +157,10 @@ class RerunSink:
         log = self.rec.log
         log("returns/episode_mean", rr.SeriesLines(names="episode mean", colors=[66, 133, 244],
                                                    widths=2.0), static=True)  # fmt: skip
-        log("returns/avg100", rr.SeriesLines(names="trailing-100 mean", colors=[15, 157, 88],
-                                             widths=2.5), static=True)  # fmt: skip
-        log("returns/solved", rr.SeriesLines(names="solved (30)", colors=[219, 68, 55]),
-            static=True)  # fmt: skip
+        log("returns/trailing_mean", rr.SeriesLines(names=f"trailing-{self.window} mean",
+            colors=[15, 157, 88], widths=2.5), static=True)  # fmt: skip
+        log("returns/solved", rr.SeriesLines(names=f"solved ({self.solved_score:g})",
+            colors=[219, 68, 55]), static=True)  # fmt: skip
         names = [f"arm {i}" for i in range(self.num_arms)]
         log("arm_returns", rr.SeriesLines(names=names), static=True)
         for name, color in CANDIDATE_COLORS.items():
@@ -223,8 +209,8 @@ class RerunSink:
         self._at(int(r["episode"]), int(r["env_steps"]))
         log = self.rec.log
         log("returns/episode_mean", rr.Scalars(r["score_mean"]))
-        log("returns/avg100", rr.Scalars(r["score_avg100"]))
-        log("returns/solved", rr.Scalars(30.0))
+        log("returns/trailing_mean", rr.Scalars(r["score_trailing_mean"]))
+        log("returns/solved", rr.Scalars(self.solved_score))
         log("arm_returns", rr.Scalars(np.asarray(r["scores"], dtype=np.float64)))
         for key, value in r.get("losses", {}).items():
             log(f"learning/{key}", rr.Scalars(value))
@@ -246,7 +232,7 @@ class RerunSink:
 
     def _frame(self, r: Mapping[str, Any]) -> None:
         self._at(int(r["episode"]), int(r["env_step"]))
-        g = arm_geometry(r["obs"])
+        g = arm_points(r["obs"])
         origin = self.origins[: len(r["obs"])]
         strips = np.stack([g["shoulder"], g["elbow"], g["hand"]], axis=1) + origin[:, None, :]
         log = self.rec.log

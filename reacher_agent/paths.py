@@ -1,0 +1,55 @@
+"""The run folder, the way ``mlagents-learn`` users expect it; the one place that knows its
+layout::
+
+    results/<run-id>/
+        config.yaml            the fully resolved configuration
+        metrics.jsonl          one JSON object per line (episode, profiling, solved, ...)
+        <run-id>.rrd           the Rerun recording
+        Player-<worker>.log    a Unity build's log
+        checkpoints/
+            episode-000050/    state.pt + replay.npz (reacher_agent.checkpoint)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    root: Path
+
+    @classmethod
+    def of(cls, results_dir: Path, run_id: str) -> RunPaths:
+        return cls(Path(results_dir) / run_id)
+
+    @classmethod
+    def of_checkpoint(cls, checkpoint: Path) -> RunPaths:
+        """The run a checkpoint folder (``<run>/checkpoints/episode-NNNNNN``) belongs to."""
+        return cls(Path(checkpoint).parent.parent)
+
+    @property
+    def run_id(self) -> str:
+        return self.root.name
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.yaml"
+
+    @property
+    def metrics(self) -> Path:
+        return self.root / "metrics.jsonl"
+
+    @property
+    def checkpoints(self) -> Path:
+        return self.root / "checkpoints"
+
+    @property
+    def rerun(self) -> Path:
+        return self.root / f"{self.root.name}.rrd"
+
+    @property
+    def logs(self) -> Path:
+        """Where a Unity build writes ``Player-<worker-id>.log``."""
+        return self.root

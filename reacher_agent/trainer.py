@@ -1,0 +1,368 @@
+"""The training run as a component: episodes, profiling rounds and checkpoints on schedule, the
+solved test, the reports, and carrying on after a crashed environment.
+
+Its collaborators are built elsewhere (``reacher_agent.train`` wires them) and passed in; it
+knows them by their faces only. Its state is the composition of theirs, as a torch module's is::
+
+    trainer = Trainer(env, learner, policy, learning, profiler, sinks, journal, checkpoints,
+                      TrainSettings.from_config(config))
+    trainer.load_state_dict(state)   # a resumed run: what state_dict() gave at a checkpoint
+    summary = trainer.run()          # until train.episodes (or solved); Ctrl-C saves and stops
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+from reacher_agent.config import Config
+from reacher_agent.consensus import RoundResult
+from reacher_agent.loop import EpisodeResult, StoreAndLearn, run_episode
+from reacher_agent.metrics import MetricsSink
+from reacher_agent.run import episode_seed
+from unity_env.arms import ArmsEnv, EnvironmentCrashed, RestartBudget
+
+
+class Stateful(Protocol):
+    def state_dict(self) -> dict[str, Any]: ...
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class LearnerFace(Stateful, Protocol):
+    updates: int
+
+
+class PolicyFace(Stateful, Protocol):
+    def start_episode(self, episode: int, warming_up: bool) -> None: ...
+    def reset(self) -> None: ...
+    def __call__(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+class ProfilerFace(Stateful, Protocol):
+    variant: str
+
+    def due(self, episode: int) -> bool: ...
+    def run_round(self, episode: int) -> RoundResult: ...
+
+
+class Journal(Protocol):
+    lines: int  # lines written to metrics.jsonl so far
+
+
+class CheckpointsFace(Protocol):
+    def save(self, episode: int, state: dict[str, Any]) -> Path: ...
+
+
+class TrainSettings(NamedTuple):
+    """What the trainer needs of the configuration."""
+
+    episodes: int  # the budget
+    seed: int
+    stop_when_solved: bool
+    solved_score: float  # trailing mean of the per-episode mean score over arms ...
+    solved_window: int  # ... over this many episodes
+    checkpoint_every: int  # episodes
+    max_restarts: int  # a crashed environment is restarted this often per run
+    frames_every: int | None  # decisions between drawn frames (None: no frames)
+    draw_every: int  # the first episode and every this many after it are drawn
+
+    @classmethod
+    def from_config(cls, config: Config) -> TrainSettings:
+        t = config.train
+        return cls(
+            episodes=t.episodes,
+            seed=t.seed,
+            stop_when_solved=t.stop_when_solved,
+            solved_score=t.solved_score,
+            solved_window=t.solved_window,
+            checkpoint_every=config.checkpoint.every_episodes,
+            max_restarts=config.env.unity.max_restarts,
+            frames_every=None if config.rerun.mode == "off" else config.rerun.frames_every,
+            draw_every=config.profiling.every_episodes,
+        )
+
+
+@dataclass
+class Progress:
+    """The trainer's own counters (a checkpoint carries them over)."""
+
+    episode: int = 0  # completed training episodes
+    decisions: int = 0  # environment decisions, evaluation's included
+    wall_time: float = 0.0
+    solved_episode: int | None = None
+    score_means: list[float] = field(default_factory=list)  # per episode, mean over arms
+
+
+class TrainSummary(NamedTuple):
+    episodes: int
+    solved_episode: int | None
+    interrupted: bool
+    last_checkpoint: Path | None
+
+
+class Trainer:
+    """Trains until the budget (or solved), with reward profiling and checkpoints.
+
+    Args:
+        env: the environment (``restart()`` brings it back after a crash).
+        learner: the learner; its state goes into checkpoints.
+        policy: acts in training episodes; owns its warm-up and noise schedule.
+        learning: stores transitions and learns on schedule.
+        profiler: holds the profiling rounds when due.
+        sinks: where every record goes (metrics.jsonl, the console, Rerun).
+        journal: the metrics.jsonl sink among them (checkpoints record its line count).
+        checkpoints: writes a checkpoint of the state.
+        settings: the run's budget, seed, solved test and schedules.
+        recording_id: the Rerun recording's id, kept in checkpoints for resumed runs.
+    """
+
+    def __init__(
+        self,
+        env: ArmsEnv,
+        learner: LearnerFace,
+        policy: PolicyFace,
+        learning: StoreAndLearn,
+        profiler: ProfilerFace,
+        sinks: MetricsSink,
+        journal: Journal,
+        checkpoints: CheckpointsFace,
+        settings: TrainSettings,
+        recording_id: str | None = None,
+    ) -> None:
+        self.env = env
+        self.learner = learner
+        self.policy = policy
+        self.learning = learning
+        self.profiler = profiler
+        self.sinks = sinks
+        self.journal = journal
+        self.checkpoints = checkpoints
+        self.settings = settings
+        self.recording_id = recording_id
+        self.restarts = RestartBudget(settings.max_restarts)
+        self.progress = Progress()
+        self.last_checkpoint: Path | None = None
+        self._last_checkpoint_episode: int | None = None
+
+    # -- the run -------------------------------------------------------------------------
+
+    def run(self) -> TrainSummary:
+        s = self.settings
+        interrupted = False
+        try:
+            while self.progress.episode < s.episodes:
+                if s.stop_when_solved and self.progress.solved_episode is not None:
+                    break
+                self.train_episode()
+                if self.profiler.due(self.progress.episode):
+                    self.profiling_round()
+                if self.progress.episode % s.checkpoint_every == 0:
+                    self.checkpoint()
+        except KeyboardInterrupt:
+            interrupted = True
+            # A new checkpoint holds the interrupted episode's transitions too; that episode is
+            # not counted, and a resumed run starts the next one.
+            self.checkpoint("interrupted", "interrupted: saved {path}; continue with --resume")
+        else:
+            self.checkpoint()
+        p = self.progress
+        return TrainSummary(p.episode, p.solved_episode, interrupted, self.last_checkpoint)
+
+    def train_episode(self) -> EpisodeResult:
+        """Play (and learn from) the next training episode; report it."""
+        episode = self.progress.episode + 1
+        while True:
+            started = time.perf_counter()
+            warming_up = not self.learning.schedule.started(len(self.learning.replay))
+            self.policy.start_episode(episode, warming_up)
+            try:
+                result = run_episode(
+                    self.env,
+                    self.policy,
+                    episode_seed(self.settings.seed, episode),
+                    self.learning,
+                    on_step=self._frames(episode),
+                )
+                break
+            except EnvironmentCrashed as error:
+                self._recover(error, f"playing episode {episode} again")
+        episode_time = time.perf_counter() - started
+        self.progress.episode = episode
+        self.progress.decisions += result.decisions
+        self.progress.wall_time += episode_time
+        trailing = self._report_episode(result, episode_time)
+        self._check_solved(trailing)
+        return result
+
+    def profiling_round(self) -> RoundResult:
+        """Hold the profiling round due after this episode; report it."""
+        while True:
+            try:
+                result = self.profiler.run_round(self.progress.episode)
+                break
+            except EnvironmentCrashed as error:
+                self._recover(error, "running the profiling round again")
+        self.progress.wall_time += result.eval_time
+        self.progress.decisions += result.eval_decisions
+        self._report_round(result)
+        return result
+
+    def checkpoint(self, event: str = "checkpoint", message: str = "checkpoint {path}") -> None:
+        """Save the state (unless this episode's checkpoint is already written: it is exact),
+        and record it."""
+        current = self._last_checkpoint_episode == self.progress.episode
+        if current and event == "checkpoint":
+            return
+        if not current:
+            self.last_checkpoint = self.checkpoints.save(self.progress.episode, self.state_dict())
+            self._last_checkpoint_episode = self.progress.episode
+        self.sinks.write(
+            {
+                "event": event,
+                "episode": self.progress.episode,
+                "path": str(self.last_checkpoint),
+                "message": message.format(path=self.last_checkpoint),
+            }
+        )
+
+    # -- state ---------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """The run's state: the trainer's counters and every component's state dict."""
+        return {
+            "trainer": {
+                **asdict(self.progress),
+                "metrics_lines": self.journal.lines,
+                "recording_id": self.recording_id,
+            },
+            "learner": self.learner.state_dict(),
+            "policy": self.policy.state_dict(),
+            "learning": self.learning.state_dict(),
+            "profiler": self.profiler.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from what :meth:`state_dict` gave (metrics.jsonl must hold the
+        ``trainer.metrics_lines`` lines the state was saved with)."""
+        self.learner.load_state_dict(state["learner"])
+        self.policy.load_state_dict(state["policy"])
+        self.profiler.load_state_dict(state["profiler"])
+        self.learning.load_state_dict(state["learning"])
+        own = state["trainer"]
+        self.progress = Progress(
+            episode=int(own["episode"]),
+            decisions=int(own["decisions"]),
+            wall_time=float(own["wall_time"]),
+            solved_episode=own["solved_episode"],
+            score_means=[float(s) for s in own["score_means"]],
+        )
+        self.recording_id = own.get("recording_id") or self.recording_id
+        self._last_checkpoint_episode = None
+
+    # -- reports -------------------------------------------------------------------------
+
+    def _report_episode(self, result: EpisodeResult, episode_time: float) -> float:
+        """Record the episode; returns the trailing mean of the episode scores."""
+        p = self.progress
+        score_mean = float(result.scores.mean())
+        p.score_means.append(score_mean)
+        trailing = float(np.mean(p.score_means[-self.settings.solved_window :]))
+        self.sinks.write(
+            {
+                "event": "episode",
+                "episode": p.episode,
+                "scores": [round(float(s), 4) for s in result.scores],
+                "score_mean": score_mean,
+                # the mean of score_mean over the last train.solved_window episodes
+                "score_trailing_mean": trailing,
+                "env_steps": p.decisions,
+                "transitions": p.decisions * self.env.num_arms,
+                "wall_time": p.wall_time,
+                "episode_time": episode_time,
+                "decisions": result.decisions,
+                "time": {
+                    "env": result.env_time,
+                    "act": result.act_time,
+                    "learn": result.learn_time,
+                },
+                "updates": self.learner.updates,
+                "losses": result.losses,
+                "torch_threads": self.learning.threads.threads if self.learning.threads else None,
+            }
+        )
+        return trailing
+
+    def _check_solved(self, trailing: float) -> None:
+        """Solved: the trailing mean over a full window reaches ``solved_score``."""
+        p, s = self.progress, self.settings
+        if p.solved_episode is not None or len(p.score_means) < s.solved_window:
+            return
+        if trailing >= s.solved_score:
+            p.solved_episode = p.episode
+            self.sinks.write(
+                {
+                    "event": "solved",
+                    "episode": p.episode,
+                    "score_trailing_mean": trailing,
+                    "wall_time": p.wall_time,
+                    "message": f"solved at episode {p.episode}: the mean score of the last "
+                    f"{s.solved_window} episodes is {trailing:.2f} >= {s.solved_score}",
+                }
+            )
+
+    def _report_round(self, r: RoundResult) -> None:
+        v = r.vote
+        scores = {name: [round(x, 4) for x in means] for name, means in v.voter_means.items()}
+        summary = ", ".join(
+            f"{name} {v.overall_means[name]:.2f} ({v.ballots[name]} votes)" for name in v.ballots
+        )
+        self.sinks.write(
+            {
+                "event": "profiling",
+                "round": r.round,
+                "episode": r.episode,
+                "variant": self.profiler.variant,
+                "lambda": r.lam,
+                "scores": scores,
+                "ballots": v.ballots,
+                "winner": v.winner,
+                "eval_episodes": r.eval_episodes,
+                "eval_time": r.eval_time,
+                "message": f"profiling round {r.round} at episode {r.episode}: {summary} "
+                f"-> {v.winner} (lambda {r.lam:.3f}, {r.eval_episodes} eval episodes, "
+                f"{r.eval_time:.1f}s)",
+            }
+        )
+
+    def _frames(self, episode: int) -> Callable[[np.ndarray], None] | None:
+        """For the first episode and every ``draw_every``-th after it, every ``frames_every``-th
+        observation goes to the sinks as a ``frame`` (the Rerun 3D view draws it)."""
+        s = self.settings
+        if s.frames_every is None or (episode - 1) % s.draw_every:
+            return None
+        start, counter = self.progress.decisions, itertools.count(1)
+
+        def on_step(obs: np.ndarray) -> None:
+            t = next(counter)
+            if t % s.frames_every == 0:
+                self.sinks.write(
+                    {"event": "frame", "episode": episode, "env_step": start + t, "obs": obs}
+                )
+
+        return on_step
+
+    def _recover(self, error: EnvironmentCrashed, what: str) -> None:
+        """Restart a crashed environment (within the run's budget of restarts)."""
+        count = self.restarts.spend(error)
+        self.sinks.write(
+            {"event": "note", "restarts": count,
+             "message": f"environment crashed ({error}); restarting it "
+             f"({count}/{self.restarts.limit}) and {what}"}
+        )  # fmt: skip
+        self.env.restart()
