@@ -17,6 +17,7 @@ import pickle
 import re
 import shutil
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +56,10 @@ def save_checkpoint(
     state: dict[str, Any],
     replay: ReplayBuffer | None,
     keep_last: int,
+    extras: Callable[[Path], object] | None = None,
 ) -> Path:
-    """Write a checkpoint for ``episode``; returns its folder."""
+    """Write a checkpoint for ``episode``; returns its folder. ``extras`` writes more files
+    into the folder before it is renamed into place (the policy's ONNX model)."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     final = directory / checkpoint_name(episode)
@@ -67,6 +70,8 @@ def save_checkpoint(
     torch.save(payload, partial / STATE_FILE)
     if replay is not None:
         replay.save(partial / REPLAY_FILE)
+    if extras is not None:
+        extras(partial)
     if final.exists():
         shutil.rmtree(final)
     os.replace(partial, final)
@@ -77,15 +82,25 @@ def save_checkpoint(
 
 class CheckpointWriter:
     """A run's checkpoints: ``save(episode, state)`` writes the state (and the replay buffer,
-    if given) under ``directory``, keeping the last ``keep_last``."""
+    and what ``extras`` writes into the folder, if given) under ``directory``, keeping the last
+    ``keep_last``."""
 
-    def __init__(self, directory: Path, keep_last: int, replay: ReplayBuffer | None) -> None:
+    def __init__(
+        self,
+        directory: Path,
+        keep_last: int,
+        replay: ReplayBuffer | None,
+        extras: Callable[[Path], object] | None = None,
+    ) -> None:
         self.directory = Path(directory)
         self.keep_last = keep_last
         self.replay = replay
+        self.extras = extras
 
     def save(self, episode: int, state: dict[str, Any]) -> Path:
-        return save_checkpoint(self.directory, episode, state, self.replay, self.keep_last)
+        return save_checkpoint(
+            self.directory, episode, state, self.replay, self.keep_last, self.extras
+        )
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

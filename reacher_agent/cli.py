@@ -1,5 +1,5 @@
-"""Command lines: ``reacher-train`` and ``reacher-eval``. Parses arguments, builds a config,
-calls into :mod:`reacher_agent.train`; builds nothing else.
+"""Command lines: ``reacher-train``, ``reacher-eval`` and ``reacher-export``. Parses arguments,
+builds a config, calls into :mod:`reacher_agent.train`; builds nothing else.
 
 Flags follow ``mlagents-learn``. A flag that is not given leaves the configuration's value alone
 (the defaults live in the configuration, not in the parser).
@@ -196,9 +196,12 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     recording = (
         f", {paths.rerun.name} (open with: rerun {paths.rerun})" if (paths.rerun.exists()) else ""
     )
+    models = "".join(
+        f", {m.name} (the policy, for Unity)" for m in sorted(paths.root.glob("*.onnx"))
+    )
     print(
         f"{summary.episodes} episodes, {solved}. Results in {paths.root}: config.yaml, "
-        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){recording}",
+        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){models}{recording}",
         file=sys.stderr,
     )
     return EXIT_INTERRUPTED if summary.interrupted else EXIT_OK
@@ -212,8 +215,9 @@ def eval_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "target",
         type=Path,
-        metavar="RUN_DIR_OR_CHECKPOINT",
-        help="a run folder (its last checkpoint) or a checkpoint folder",
+        metavar="RUN_DIR_CHECKPOINT_OR_ONNX",
+        help="a run folder (its last checkpoint), a checkpoint folder, or an exported .onnx "
+        "model (run by onnxruntime, on its run's environment if it sits in a run folder)",
     )
     parser.add_argument("--episodes", type=int, default=1, help="episodes to run (default: 1)")
     parser.add_argument("--seed", type=int, default=12345, help="environment seed")
@@ -233,29 +237,87 @@ def eval_parser() -> argparse.ArgumentParser:
 def eval_main(argv: Sequence[str] | None = None) -> int:
     args = eval_parser().parse_args(argv)
     from reacher_agent.checkpoint import find_checkpoint
-    from reacher_agent.train import evaluate_checkpoint
+    from reacher_agent.onnx_model import ExportError
+    from reacher_agent.paths import RunPaths
+    from reacher_agent.train import evaluate_checkpoint, evaluate_model
     from unity_env.unity import UnityBuildError
 
     if args.episodes < 1:
         return _fail("--episodes must be at least 1", EXIT_USAGE)
     try:
-        checkpoint, run = find_checkpoint(args.target)
         flags = [f"ddpg.device={args.device}"] if args.device else []
         bad = [o for o in args.overrides if not o.startswith("env.")]
         if bad:
             raise ConfigError(f"reacher-eval only changes the env section, not {bad[0]!r}")
         overrides = [*args.overrides, *_env_overrides(args), *flags]
-        config = build_config(apply_overrides(read_yaml(run.config), overrides))
-        scores = evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
+        if args.target.suffix == ".onnx":
+            if not args.target.is_file():
+                raise FileNotFoundError(f"{args.target} does not exist")
+            run = RunPaths.holding(args.target)
+            base = read_yaml(run.config) if run is not None else {}
+            config = build_config(apply_overrides(base, overrides))
+            scores = evaluate_model(config, args.target, args.episodes, args.seed)
+            what = f"model {args.target}"
+        else:
+            checkpoint, run = find_checkpoint(args.target)
+            config = build_config(apply_overrides(read_yaml(run.config), overrides))
+            scores = evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
+            what = f"checkpoint {checkpoint}"
     except (ConfigError, FileNotFoundError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)
-    except (CheckpointError, EnvironmentCrashed) as error:
+    except (CheckpointError, EnvironmentCrashed, ExportError) as error:
         return _fail(str(error), EXIT_FAILED)
-    print(f"checkpoint {checkpoint}")
+    print(what)
     for episode, per_arm in enumerate(scores, start=1):
         arms = " ".join(f"{s:.2f}" for s in per_arm)
         print(f"episode {episode}: mean {per_arm.mean():.2f}  per arm: {arms}")
     print(f"mean over {len(scores)} episodes and {scores.shape[1]} arms: {scores.mean():.2f}")
+    return EXIT_OK
+
+
+def export_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="reacher-export",
+        description="Write a trained policy as an ML-Agents ONNX model for a Unity project "
+        "(Behavior Parameters > Model).",
+    )
+    parser.add_argument(
+        "target",
+        type=Path,
+        metavar="RUN_DIR_OR_CHECKPOINT",
+        help="a run folder (its last checkpoint) or a checkpoint folder",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        help="the .onnx file to write (default: <Behavior>.onnx in the run or checkpoint "
+        "folder, e.g. results/<run-id>/Reacher.onnx)",
+    )
+    return parser
+
+
+def export_main(argv: Sequence[str] | None = None) -> int:
+    args = export_parser().parse_args(argv)
+    from reacher_agent.checkpoint import STATE_FILE, find_checkpoint
+    from reacher_agent.onnx_model import ExportError, check_model
+    from reacher_agent.train import export_checkpoint
+
+    try:
+        checkpoint, run = find_checkpoint(args.target)
+        config = build_config(read_yaml(run.config))
+        folder = None if (args.target / STATE_FILE).exists() else run.root
+        written = export_checkpoint(config, checkpoint, args.output, folder)
+        info = check_model(written)
+    except (ConfigError, FileNotFoundError) as error:
+        return _fail(str(error), EXIT_USAGE)
+    except (CheckpointError, ExportError) as error:
+        return _fail(str(error), EXIT_FAILED)
+    size = written.stat().st_size / 1024
+    print(
+        f"wrote {written} ({size:.0f} KiB; {info.obs_size} observations, {info.act_size} "
+        f"actions, opset {info.opset}) from {checkpoint}"
+    )
     return EXIT_OK
 
 
@@ -269,3 +331,7 @@ def train_entry() -> None:
 
 def eval_entry() -> None:
     _entry(eval_main)
+
+
+def export_entry() -> None:
+    _entry(export_main)

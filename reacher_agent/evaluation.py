@@ -9,8 +9,8 @@ import numpy as np
 import torch
 
 from reacher_agent.consensus import EvaluationPlan, Scored
-from reacher_agent.ddpg import GreedyPolicy, Learner, ReplayBuffer
-from reacher_agent.loop import StoreOnly, run_episode
+from reacher_agent.ddpg import ReplayBuffer
+from reacher_agent.loop import Policy, StoreOnly, run_episode
 from reacher_agent.run import eval_seed
 from unity_env.arms import ArmsEnv
 
@@ -18,9 +18,9 @@ Params = dict[str, torch.Tensor]
 ActWith = Callable[[Params, np.ndarray], np.ndarray]  # (parameters, obs [n, obs_dim]) -> actions
 
 
-def evaluate(env: ArmsEnv, learner: Learner, episodes: int, seed: int) -> np.ndarray:
-    """Per-arm returns ``[episodes, n_arms]`` of the learner's deterministic policy."""
-    policy = GreedyPolicy(learner)
+def evaluate(env: ArmsEnv, policy: Policy, episodes: int, seed: int) -> np.ndarray:
+    """Per-arm returns ``[episodes, n_arms]`` of a deterministic policy (a learner's
+    :class:`~reacher_agent.ddpg.GreedyPolicy`, or an exported model's)."""
     scores = [
         run_episode(env, policy, seed=seed + episode).scores.copy() for episode in range(episodes)
     ]

@@ -5,9 +5,10 @@ layout::
         config.yaml            the fully resolved configuration
         metrics.jsonl          one JSON object per line (episode, profiling, solved, ...)
         <run-id>.rrd           the Rerun recording
+        Reacher.onnx           the policy as an ML-Agents model (named after the behavior)
         Player-<worker>.log    a Unity build's log
         checkpoints/
-            episode-000050/    state.pt + replay.npz (reacher_agent.checkpoint)
+            episode-000050/    state.pt + replay.npz (reacher_agent.checkpoint) + Reacher.onnx
 """
 
 from __future__ import annotations
@@ -29,6 +30,15 @@ class RunPaths:
         """The run a checkpoint folder (``<run>/checkpoints/episode-NNNNNN``) belongs to."""
         return cls(Path(checkpoint).parent.parent)
 
+    @classmethod
+    def holding(cls, file: Path) -> RunPaths | None:
+        """The run a file in its folder or in one of its checkpoints belongs to, if any."""
+        file = Path(file).resolve()
+        for candidate in (cls(file.parent), cls.of_checkpoint(file.parent)):
+            if candidate.config.exists():
+                return candidate
+        return None
+
     @property
     def run_id(self) -> str:
         return self.root.name
@@ -49,7 +59,17 @@ class RunPaths:
     def rerun(self) -> Path:
         return self.root / f"{self.root.name}.rrd"
 
+    def model(self, behavior_name: str) -> Path:
+        """The policy's ML-Agents model, as ``mlagents-learn`` names it: ``Reacher.onnx`` for
+        the behavior ``Reacher?team=0``."""
+        return self.root / model_file_name(behavior_name)
+
     @property
     def logs(self) -> Path:
         """Where a Unity build writes ``Player-<worker-id>.log``."""
         return self.root
+
+
+def model_file_name(behavior_name: str) -> str:
+    """``Reacher?team=0`` -> ``Reacher.onnx``."""
+    return behavior_name.split("?", 1)[0] + ".onnx"

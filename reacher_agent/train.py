@@ -6,6 +6,8 @@ closes what it opened. ``reacher-eval``'s wiring is here too. The run folder's l
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 import uuid
 from pathlib import Path
@@ -17,19 +19,28 @@ import torch
 from reacher_agent import checkpoint as ckpt
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
-from reacher_agent.ddpg import ExplorationPolicy, Learner, NoiseSchedule, OUNoise, ReplayBuffer
+from reacher_agent.ddpg import (
+    ExplorationPolicy,
+    GreedyPolicy,
+    Learner,
+    NoiseSchedule,
+    OUNoise,
+    ReplayBuffer,
+)
 from reacher_agent.evaluation import CandidateRollouts, evaluate
 from reacher_agent.loop import StoreAndLearn, UpdateSchedule
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
 from reacher_agent.metrics.jsonl import JsonlSink, read_records, truncate_lines
-from reacher_agent.paths import RunPaths
+from reacher_agent.onnx_model import OnnxPolicy, export_policy, learner_from_state
+from reacher_agent.paths import RunPaths, model_file_name
 from reacher_agent.run import RunError, Stream, rng
 from reacher_agent.threads import ThreadGovernor
 from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
 from unity_env import make_env
 from unity_env.arms import ArmsEnv
 from unity_env.geometry import goal_radius
+from unity_env.spec import BEHAVIOR_NAME
 
 
 def resolve_device(name: str) -> torch.device:
@@ -175,10 +186,12 @@ def train(
         t = config.train
         sinks.sinks.append(console or ConsoleSink(t.episodes, saved["episode"], t.solved_window))
 
+        model = paths.model(env.behavior_name)  # Reacher.onnx, beside every checkpoint too
         writer = ckpt.CheckpointWriter(
             paths.checkpoints,
             config.checkpoint.keep_last,
             replay if config.checkpoint.save_replay else None,
+            extras=lambda folder: export_policy(learner, folder / model.name),
         )
         trainer = Trainer(
             env, learner, policy, learning, profiler, sinks, journal, writer,
@@ -188,11 +201,20 @@ def train(
             _restore(trainer, latest, state, replay)
             done = trainer.progress.episode
             sinks.write({"event": "note", "message": f"resumed from {latest} (episode {done})"})
-        return trainer.run()
+        summary = trainer.run()
+        # the model of the policy the run ends with: its last checkpoint's
+        _copy_atomically(summary.last_checkpoint / model.name, model)
+        return summary
     finally:
         if sinks is not None:
             sinks.close()
         env.close()
+
+
+def _copy_atomically(source: Path, target: Path) -> None:
+    partial = target.with_name(target.name + ".partial")
+    shutil.copyfile(source, partial)
+    os.replace(partial, target)
 
 
 def _latest_state(paths: RunPaths) -> tuple[Path, dict[str, Any]]:
@@ -217,6 +239,13 @@ def _restore(trainer: Trainer, latest: Path, state: dict[str, Any], replay: Repl
             raise ckpt.CheckpointError(f"cannot resume: {error}") from None
 
 
+def _does_not_fit(checkpoint: Path, error: Exception) -> ckpt.CheckpointError:
+    run = RunPaths.of_checkpoint(checkpoint)
+    return ckpt.CheckpointError(
+        f"{checkpoint} does not fit the networks of {run.config} ({str(error).splitlines()[0]})"
+    )
+
+
 def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: int) -> np.ndarray:
     """Per-arm returns ``[episodes, n_arms]`` of a checkpoint's deterministic policy."""
     state = ckpt.load_checkpoint(checkpoint)
@@ -227,11 +256,33 @@ def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: i
         try:
             learner.load_state_dict(state["learner"])
         except (KeyError, RuntimeError) as error:
-            run = RunPaths.of_checkpoint(checkpoint)
-            raise ckpt.CheckpointError(
-                f"{checkpoint} does not fit the networks of {run.config} "
-                f"({str(error).splitlines()[0]})"
-            ) from None
-        return evaluate(env, learner, episodes, seed)
+            raise _does_not_fit(checkpoint, error) from None
+        return evaluate(env, GreedyPolicy(learner), episodes, seed)
     finally:
         env.close()
+
+
+def evaluate_model(config: Config, model: Path, episodes: int, seed: int) -> np.ndarray:
+    """Per-arm returns ``[episodes, n_arms]`` of an exported ``.onnx`` model, run by
+    onnxruntime on the environment of ``config``."""
+    env = make_arms_env(config)
+    try:
+        return evaluate(env, OnnxPolicy(model, env.obs_dim, env.act_dim), episodes, seed)
+    finally:
+        env.close()
+
+
+def export_checkpoint(
+    config: Config, checkpoint: Path, output: Path | None = None, folder: Path | None = None
+) -> Path:
+    """Write a checkpoint's policy as an ML-Agents model: at ``output``, or into ``folder``
+    (default: the checkpoint's), named after the behavior it was trained on (``Reacher.onnx``)."""
+    state = ckpt.load_checkpoint(checkpoint)
+    try:
+        learner = learner_from_state(config.ddpg, state["learner"])
+    except (KeyError, RuntimeError, ValueError) as error:
+        raise _does_not_fit(checkpoint, error) from None
+    if output is None:
+        behavior = state["trainer"].get("behavior_name") or BEHAVIOR_NAME  # format 1: none kept
+        output = Path(folder or checkpoint) / model_file_name(behavior)
+    return export_policy(learner, output)

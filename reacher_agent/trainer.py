@@ -240,6 +240,7 @@ class Trainer:
                 **asdict(self.progress),
                 "metrics_lines": self.journal.lines,
                 "recording_id": self.recording_id,
+                "behavior_name": self.env.behavior_name,  # names the exported model
             },
             "learner": self.learner.state_dict(),
             "policy": self.policy.state_dict(),

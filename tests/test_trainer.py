@@ -25,6 +25,7 @@ class ToyEnv:
     """Test double: 4 arms, 10 decisions an episode, observations from the seed and the
     actions, a fixed reward per decision; it can crash (or be interrupted) on request."""
 
+    behavior_name = "Toy?team=0"
     agent_ids = tuple(f"arm{i}" for i in range(ARMS))
     obs_dim, act_dim, num_arms = OBS, ACT, ARMS
     obs_scale = np.ones(OBS, dtype=np.float32)

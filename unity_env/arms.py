@@ -60,6 +60,8 @@ class ArmsEnv(Protocol):
     """A multi-arm environment with array inputs and outputs.
 
     Attributes:
+        behavior_name: the build's behavior (``Reacher?team=0``); a trained model is named
+            after it.
         agent_ids: agent names, one per arm, in the row order of every array.
         obs_dim: observation size per arm (33 for Reacher, 99 with stacking 3).
         act_dim: continuous action size per arm (4 for Reacher), each in [-1, 1].
@@ -67,6 +69,7 @@ class ArmsEnv(Protocol):
             learners that scale their inputs to about 1.
     """
 
+    behavior_name: str
     agent_ids: tuple[str, ...]
     obs_dim: int
     act_dim: int

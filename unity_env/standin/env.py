@@ -25,6 +25,7 @@ from unity_env.arms import ArmStep, check_actions
 from unity_env.geometry import goal_radius
 from unity_env.spec import (
     ACT_DIM,
+    BEHAVIOR_NAME,
     DECISION_PERIOD,
     HAND_RADIUS,
     MAX_DECISIONS,
@@ -76,6 +77,7 @@ class StandinReacher:
     obs_dim = OBS_DIM
     act_dim = ACT_DIM
     obs_scale = OBS_SCALE
+    behavior_name = BEHAVIOR_NAME
 
     def __init__(
         self,
