@@ -23,6 +23,7 @@ from typing import Any
 
 import torch
 
+from reacher_agent import stopping
 from reacher_agent.ddpg.replay import ReplayBuffer
 from reacher_agent.paths import RunPaths
 
@@ -59,7 +60,13 @@ def save_checkpoint(
     extras: Callable[[Path], object] | None = None,
 ) -> Path:
     """Write a checkpoint for ``episode``; returns its folder. ``extras`` writes more files
-    into the folder before it is renamed into place (the policy's ONNX model)."""
+    into the folder before it is renamed into place (the policy's ONNX model). A stop signal
+    that arrives meanwhile waits until it is written (:mod:`reacher_agent.stopping`)."""
+    with stopping.protected():
+        return _save(directory, episode, state, replay, keep_last, extras)
+
+
+def _save(directory, episode, state, replay, keep_last, extras) -> Path:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     final = directory / checkpoint_name(episode)

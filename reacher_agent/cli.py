@@ -16,7 +16,7 @@ from reacher_agent.checkpoint import CheckpointError
 from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
 from unity_env.arms import EnvironmentCrashed
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a stopped run: 128 + the signal (stopping)
 
 
 def _fail(message: str, code: int) -> int:
@@ -171,6 +171,9 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
 
 def train_main(argv: Sequence[str] | None = None) -> int:
     args = train_parser().parse_args(argv)
+    from reacher_agent import stopping
+
+    stop = stopping.install()  # SIGTERM and SIGHUP do what Ctrl-C does
     # torch loads here, not for --help
     from reacher_agent.run import RunError, prepare_run
     from reacher_agent.train import train
@@ -178,12 +181,16 @@ def train_main(argv: Sequence[str] | None = None) -> int:
 
     try:
         config = resolve_train_config(args)
-        paths = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
+        prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
+        paths = prepared.paths
     except (ConfigError, RunError) as error:
         return _fail(str(error), EXIT_USAGE)
     print(f"run {args.run_id!r}: results in {paths.root}", file=sys.stderr)
     try:
-        summary = train(config, paths, resume=args.resume)
+        summary = train(config, paths, resume=prepared.resume, note=prepared.note)
+    except KeyboardInterrupt:  # before training began or after it ended: nothing to save
+        print(f"{stop.name}: stopped; continue with --resume", file=sys.stderr)
+        return stop.exit_code
     except (CheckpointError, EnvironmentCrashed) as error:
         return _fail(str(error), EXIT_FAILED)
     except (RunError, UnityBuildError) as error:
@@ -204,7 +211,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){models}{recording}",
         file=sys.stderr,
     )
-    return EXIT_INTERRUPTED if summary.interrupted else EXIT_OK
+    return stop.exit_code if summary.interrupted else EXIT_OK
 
 
 def eval_parser() -> argparse.ArgumentParser:
@@ -236,6 +243,9 @@ def eval_parser() -> argparse.ArgumentParser:
 
 def eval_main(argv: Sequence[str] | None = None) -> int:
     args = eval_parser().parse_args(argv)
+    from reacher_agent import stopping
+
+    stop = stopping.install()
     from reacher_agent.checkpoint import find_checkpoint
     from reacher_agent.onnx_model import ExportError
     from reacher_agent.paths import RunPaths
@@ -263,6 +273,9 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             config = build_config(apply_overrides(read_yaml(run.config), overrides))
             scores = evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
             what = f"checkpoint {checkpoint}"
+    except KeyboardInterrupt:
+        print(f"{stop.name}: evaluation stopped", file=sys.stderr)
+        return stop.exit_code
     except (ConfigError, FileNotFoundError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)
     except (CheckpointError, EnvironmentCrashed, ExportError) as error:
@@ -321,8 +334,88 @@ def export_main(argv: Sequence[str] | None = None) -> int:
     return EXIT_OK
 
 
+def sweep_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="reacher-sweep",
+        description="Run a grid of reacher-train runs on Ray (a local instance by default), or "
+        "summarize one: reacher-sweep summarize RESULTS_DIR.",
+    )
+    parser.add_argument("sweep_file", type=Path, metavar="SWEEP.yaml", help="the sweep file")
+    parser.add_argument(
+        "--results-dir",
+        type=Path,
+        default=Path("results"),
+        help="trials go to <results-dir>/<sweep name>/<trial>/ (default: results)",
+    )
+    parser.add_argument(
+        "--address",
+        help="an existing Ray cluster (ray start --head ...), e.g. 10.0.0.5:6379; "
+        "default: a local Ray instance",
+    )
+    return parser
+
+
+def summarize_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="reacher-sweep summarize",
+        description="The paper's table (and a long run's figures) from a sweep's results.",
+    )
+    parser.add_argument("results", type=Path, metavar="RESULTS_DIR", help="results/<sweep name>")
+    parser.add_argument("--episodes", type=int, help="read only the first N episodes of each")
+    parser.add_argument("--plot", type=Path, metavar="PNG", help="write the curves' plot")
+    parser.add_argument("--title", default=None, help="the plot's title")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="write the table as JSON")
+    return parser
+
+
+def sweep_main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["summarize"]:
+        return summarize_main(argv[1:])
+    args = sweep_parser().parse_args(argv)
+    from reacher_agent import stopping
+    from reacher_agent.sweep import run_sweep
+
+    stop = stopping.install()  # the running trials save a checkpoint and stop
+    try:
+        return run_sweep(args.sweep_file, args.results_dir, args.address)
+    except ConfigError as error:
+        return _fail(str(error), EXIT_USAGE)
+    except KeyboardInterrupt:
+        return stop.exit_code
+
+
+def summarize_main(argv: Sequence[str]) -> int:
+    args = summarize_parser().parse_args(argv)
+    import json
+
+    from reacher_agent.study import format_table, plot, summarize
+
+    if not args.results.is_dir():
+        return _fail(f"{args.results} is not a folder", EXIT_USAGE)
+    try:
+        table = summarize(args.results, args.episodes)
+    except (ValueError, ConfigError) as error:
+        return _fail(str(error), EXIT_USAGE)
+    print(format_table(table))
+    if args.plot:
+        plot(table, args.plot, args.title or f"{args.results.name}: mean +- std over seeds")
+        print(f"plot: {args.plot}")
+    if args.json:
+        plain = {
+            k: {key: v for key, v in row.items() if key != "curves"} for k, row in table.items()
+        }
+        args.json.write_text(json.dumps(plain, indent=1))
+    return EXIT_OK
+
+
 def _entry(main) -> None:
-    sys.exit(main())
+    from reacher_agent import stopping
+
+    code = main()
+    if stopping.installed() is not None:
+        stopping.installed().exiting()
+    sys.exit(code)
 
 
 def train_entry() -> None:
@@ -335,3 +428,7 @@ def eval_entry() -> None:
 
 def export_entry() -> None:
     _entry(export_main)
+
+
+def sweep_entry() -> None:
+    _entry(sweep_main)

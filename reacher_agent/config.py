@@ -208,7 +208,12 @@ class Config(_Section):
 _UNION_TAGS = {"number", "beta spec"}  # names of the mix_lambda forms, not keys
 
 
-def _format(error: ValidationError) -> str:
+def format_errors(
+    error: ValidationError, model: type[BaseModel] | None = None, what: str = "configuration"
+) -> str:
+    """pydantic's report as lines that name the section and the key (of ``model``'s sections,
+    :class:`Config`'s by default)."""
+    sections = ", ".join((model or Config).model_fields)
     lines = []
     for item in error.errors():
         loc = [str(part) for part in item["loc"] if part not in _UNION_TAGS]
@@ -217,16 +222,17 @@ def _format(error: ValidationError) -> str:
             continue
         section, key = (loc[0], ".".join(loc[1:])) if len(loc) > 1 else ("top level", loc[0])
         if item["type"] == "extra_forbidden":
-            what = f"unknown key {key!r} in section {section!r}"
+            line = f"unknown key {key!r} in section {section!r}"
             if section == "top level":
-                what = f"unknown section {key!r} (sections: {', '.join(Config.model_fields)})"
+                line = f"unknown section {key!r} (sections: {sections})"
         else:
             message = item["msg"].removeprefix("Value error, ")
             got = item.get("input")
             shown = "" if isinstance(got, Mapping) else f" (got {got!r})"
-            what = f"{section}.{key}: {message}{shown}"
-        lines.append(what)
-    return "invalid configuration:\n  " + "\n  ".join(lines)
+            where = key if section == "top level" else f"{section}.{key}"
+            line = f"{where}: {message}{shown}"
+        lines.append(line)
+    return f"invalid {what}:\n  " + "\n  ".join(lines)
 
 
 def build_config(data: Mapping[str, Any] | None) -> Config:
@@ -234,7 +240,7 @@ def build_config(data: Mapping[str, Any] | None) -> Config:
     try:
         return Config.model_validate(dict(data or {}))
     except ValidationError as error:
-        raise ConfigError(_format(error)) from None
+        raise ConfigError(format_errors(error)) from None
 
 
 def read_yaml(path: Path) -> dict[str, Any]:

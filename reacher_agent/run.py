@@ -11,6 +11,7 @@ from __future__ import annotations
 import shutil
 from enum import IntEnum
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,22 +50,46 @@ def eval_seed(seed: int, round_: int, episode: int) -> int:
     return int(sequence.generate_state(1)[0])
 
 
-def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> RunPaths:
-    """The run's folder, checked against ``--resume`` and ``--force``."""
+class Prepared(NamedTuple):
+    paths: RunPaths
+    resume: bool  # continue from the last checkpoint
+    note: str | None  # what the run should say it did about its folder
+
+
+def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Prepared:
+    """The run's folder, checked against ``--resume`` and ``--force``. A run folder without a
+    checkpoint (stopped before its first) resumes by starting over: nothing learned was saved."""
     paths = RunPaths.of(results_dir, run_id)
     has_data = paths.metrics.exists() or paths.checkpoints.exists()
-    if resume:
-        if not ckpt.list_checkpoints(paths.checkpoints):
-            raise RunError(
-                f"nothing to resume: {paths.root} has no checkpoint. "
-                f"Start it without --resume (add --force to overwrite what is there)."
-            )
-    elif has_data:
+    checkpointed = bool(ckpt.list_checkpoints(paths.checkpoints))
+    note = None
+    if resume and not has_data:
+        raise RunError(f"nothing to resume: {paths.root} holds no run. Start it without --resume.")
+    if resume and not checkpointed:
+        note = (
+            f"{paths.root} has no checkpoint yet (the run stopped before its first): "
+            "starting it over, as nothing it learned was saved"
+        )
+        _clear(paths)
+        resume = False
+    elif has_data and not resume:
         if not force:
+            what = "Use --resume to continue it" if checkpointed else (
+                "It has no checkpoint yet: use --resume to start it over")  # fmt: skip
             raise RunError(
-                f"previous data from run {run_id!r} was found in {paths.root}. "
-                f"Use --resume to continue it, --force to overwrite it, or another --run-id."
+                f"previous data from run {run_id!r} was found in {paths.root}. {what}, "
+                f"--force to overwrite it, or another --run-id."
             )
-        shutil.rmtree(paths.root)
+        _clear(paths)
     paths.root.mkdir(parents=True, exist_ok=True)
-    return paths
+    return Prepared(paths, resume, note)
+
+
+def _clear(paths: RunPaths) -> None:
+    """Remove a run's previous results (the folder itself stays, with its lock)."""
+    if paths.root.is_dir():
+        for entry in paths.root.iterdir():
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()

@@ -143,8 +143,10 @@ def train(
     paths: RunPaths,
     resume: bool = False,
     console: MetricsSink | None = None,
+    note: str | None = None,
 ) -> TrainSummary:
-    """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then)."""
+    """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then);
+    ``note`` goes into the run's records first (what was done about its folder)."""
     threads = ThreadGovernor(config.train.torch_threads)
     # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
     # CPUs handle tens of times slower; flushing them to zero changes nothing else.
@@ -197,6 +199,8 @@ def train(
             env, learner, policy, learning, profiler, sinks, journal, writer,
             TrainSettings.from_config(config), recording_id,
         )  # fmt: skip
+        if note is not None:
+            sinks.write({"event": "note", "message": note})
         if state is not None:
             _restore(trainer, latest, state, replay)
             done = trainer.progress.episode

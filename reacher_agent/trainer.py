@@ -48,6 +48,7 @@ class ProfilerFace(Stateful, Protocol):
     variant: str
 
     def due(self, episode: int) -> bool: ...
+    def pending(self, episode: int) -> bool: ...
     def run_round(self, episode: int) -> RoundResult: ...
 
 
@@ -156,6 +157,8 @@ class Trainer:
         s = self.settings
         interrupted = False
         try:
+            if self.profiler.pending(self.progress.episode):  # a round interrupted last time
+                self.profiling_round()
             while self.progress.episode < s.episodes:
                 if s.stop_when_solved and self.progress.solved_episode is not None:
                     break
@@ -164,11 +167,13 @@ class Trainer:
                     self.profiling_round()
                 if self.progress.episode % s.checkpoint_every == 0:
                     self.checkpoint()
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:
             interrupted = True
             # A new checkpoint holds the interrupted episode's transitions too; that episode is
             # not counted, and a resumed run starts the next one.
-            self.checkpoint("interrupted", "interrupted: saved {path}; continue with --resume")
+            by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.stopping)
+            self.checkpoint("interrupted", f"interrupted ({by}): saved {{path}}; continue with "
+                            "--resume")  # fmt: skip
         else:
             self.checkpoint()
         p = self.progress

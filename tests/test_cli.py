@@ -142,7 +142,14 @@ def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):
     assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
 
 
-def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+@pytest.mark.parametrize(
+    ("signum", "code"),
+    [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)],
+    ids=["ctrl-c", "sigterm", "sighup"],
+)
+def test_a_stop_signal_saves_a_checkpoint_and_exits_with_its_code(tmp_path, signum, code):
+    # docker stop, Kubernetes, systemd and batch schedulers send SIGTERM; a closed terminal
+    # SIGHUP: each does what Ctrl-C does
     cmd = [
         str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "int",
         "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=100",
@@ -152,15 +159,43 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     deadline = time.time() + 240
     while time.time() < deadline and not (metrics.exists() and records(tmp_path / "int")):
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
+    sent = time.monotonic()
+    time.sleep(0.2)
+    proc.send_signal(signum)  # a second one, while it saves: waits, corrupts nothing
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
-    assert "interrupted: saved" in stderr and "--resume" in stderr
+    assert time.monotonic() - sent < 10  # within docker stop's grace
+    assert proc.returncode == code, stderr
+    name = signal.Signals(signum).name
+    assert f"interrupted ({name}): saved" in stderr and "--resume" in stderr
     assert "Traceback" not in stderr
     done = len(records(tmp_path / "int"))
     assert records(tmp_path / "int", "interrupted")[0]["episode"] == done
     train(tmp_path, "--run-id", "int", "--resume", "--episodes", str(done + 1))
     assert [r["episode"] for r in records(tmp_path / "int")] == list(range(1, done + 2))
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_over_on_resume(tmp_path):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "early",
+           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=100"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while time.time() < deadline and not records_exist(tmp_path / "early"):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    again = train(tmp_path, "--run-id", "early", "--episodes", "1", check=False)
+    assert again.returncode == 2
+    assert "no checkpoint yet: use --resume to start it over" in again.stderr
+    result = train(tmp_path, "--run-id", "early", "--episodes", "1", "--resume")
+    assert "starting it over, as nothing it learned was saved" in result.stderr
+    notes = records(tmp_path / "early", "note")
+    assert "starting it over" in notes[0]["message"]
+    assert [r["episode"] for r in records(tmp_path / "early")] == [1]
+
+
+def records_exist(run_dir):
+    return (run_dir / "metrics.jsonl").exists() and bool(records(run_dir))
 
 
 def test_corrupt_checkpoint_on_resume_says_what_to_do(tmp_path):

@@ -209,3 +209,17 @@ def test_the_first_episode_and_every_draw_every_th_are_drawn(tmp_path):
     assert sorted({f["episode"] for f in frames}) == [1, 3]
     assert [f["env_step"] for f in frames if f["episode"] == 1] == [2, 4, 6, 8, 10]
     assert frames[0]["obs"].shape == (ARMS, OBS)
+
+
+def test_a_round_stopped_midway_is_held_first_when_the_run_resumes(tmp_path):
+    env = ToyEnv(fail={3: KeyboardInterrupt()})  # reset 3: the round after episode 2
+    trainer, sink, checkpoints = make_trainer(tmp_path, env=env, episodes=4)
+    assert trainer.run().interrupted and sink.of("profiling") == []
+    state, _ = checkpoints.saved[2]
+    resumed, resumed_sink, _ = make_trainer(tmp_path, episodes=4)
+    resumed.load_state_dict(state)
+    resumed.run()
+    order = [(r["event"], r["episode"]) for r in resumed_sink.records
+             if r["event"] in ("episode", "profiling")]  # fmt: skip
+    assert order[:2] == [("profiling", 2), ("episode", 3)]
+    assert [r["episode"] for r in resumed_sink.of("profiling")] == [2, 4]

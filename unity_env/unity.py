@@ -31,6 +31,8 @@ from unity_env.arms import ArmStep, EnvironmentCrashed, check_actions
 from unity_env.mlagents_client import LOOPBACK, ReacherUnityEnvironment
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
+CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
+
 
 class UnityBuildError(RuntimeError):
     """The build cannot be started or talked to; the message says what to do."""
@@ -180,7 +182,9 @@ class UnityReacher:
     def close(self) -> None:
         if self._env is not None:
             try:
-                self._env.close()
+                # mlagents-envs waits timeout_wait (60 s) for the build to exit; a stopped run
+                # has Docker's 10 s grace in all, so the build gets a few seconds, then is killed
+                self._env._close(timeout=min(CLOSE_WAIT, self.timeout_wait))
             except UnityEnvironmentException:
                 pass
             self._env = None

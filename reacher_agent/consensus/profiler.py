@@ -95,6 +95,10 @@ class RewardProfiler:
     def due(self, episode: int) -> bool:
         return self.plan is not None and episode > 0 and episode % self.every_episodes == 0
 
+    def pending(self, episode: int) -> bool:
+        """Whether a round due by ``episode`` was not held (it was interrupted)."""
+        return self.plan is not None and self.rounds < episode // self.every_episodes
+
     def run_round(self, episode: int) -> RoundResult:
         """Compare the candidates, load the winner, remember it as the next ``old``."""
         assert self.plan is not None and self.accepted is not None

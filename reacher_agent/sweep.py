@@ -1,0 +1,393 @@
+"""``reacher-sweep``: a grid of ordinary ``reacher-train`` runs, scheduled on Ray.
+
+A sweep file names the grid::
+
+    name: profiling-study            # results/<name>/<trial>/, one run folder per trial
+    base: reacher.yaml               # optional, relative to the sweep file; default: defaults
+    set:                             # applied to every trial
+      train.stop_when_solved: false
+    grid:                            # every combination is a trial
+      profiling.variant: [vanilla, three_points]
+      train.seed: [0, 1, 2, 3, 4]
+    trial:                           # what each trial gets
+      episodes: 300                  # the budget (train.episodes)
+      cpus: 1                        # Ray resources per trial
+      gpus: 0
+      torch_threads: 1               # train.torch_threads (0: adapt to the load)
+      max_retries: 2                 # a trial whose process or node dies is retried this often
+      eval_episodes: 5               # then its final policy is scored deterministically
+
+Each trial is a Ray task that runs ``reacher-train`` in a process of its own, on whichever node
+has the resources, and reports its progress to the driver. A trial that is finished (its
+``trial.json`` says so, for the same budget) is skipped when the sweep runs again; one with
+checkpoints resumes from the last. A trial whose process is killed or whose node is lost is
+retried from its last checkpoint, at most ``max_retries`` times; a configuration error is not
+retried. On a cluster every node needs this package installed and the results folder on storage
+every node sees.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, NamedTuple, TextIO
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from reacher_agent.checkpoint import list_checkpoints
+from reacher_agent.config import (
+    ConfigError,
+    apply_overrides,
+    build_config,
+    format_errors,
+    read_yaml,
+)
+from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.paths import RunPaths
+
+TRIAL_FILE = "trial.json"  # in a trial's run folder once it has finished
+LOG_FILE = "reacher-train.log"  # the trial's console output, appended attempt by attempt
+EXIT_USAGE = 2  # reacher-train's exit code for a bad configuration: not worth a retry
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+
+
+class TrialSettings(_Strict):
+    """What each trial gets: its budget and its Ray resources."""
+
+    episodes: Annotated[int, Field(gt=0)] | None = None  # None: the configuration's
+    cpus: Annotated[float, Field(gt=0)] = 1.0
+    gpus: Annotated[float, Field(ge=0)] = 0.0
+    torch_threads: Annotated[int, Field(ge=0)] = 1
+    max_retries: Annotated[int, Field(ge=0)] = 2
+    # episodes of the final policy, deterministic (reacher-eval), recorded in trial.json
+    eval_episodes: Annotated[int, Field(ge=0)] = 5
+
+
+class SweepSpec(_Strict):
+    """A sweep file, validated as strictly as a run's configuration."""
+
+    name: str
+    base: Path | None = None
+    set: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(min_length=1)
+    trial: TrialSettings = Field(default_factory=TrialSettings)
+
+    @field_validator("name")
+    @classmethod
+    def _folder_name(cls, value: str) -> str:
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", value):
+            raise ValueError("must be a folder name: letters, digits, '_', '.', '-'")
+        return value
+
+    @field_validator("set", "grid")
+    @classmethod
+    def _dotted_keys(cls, value: dict[str, Any]) -> dict[str, Any]:
+        for key in value:
+            if key.count(".") < 1 or not all(key.split(".")):
+                raise ValueError(f"{key!r} is not a section.key of the run configuration")
+        return value
+
+
+class Trial(NamedTuple):
+    name: str  # its run id: results/<sweep>/<name>/
+    point: dict[str, Any]  # its grid values
+    overrides: list[str]  # section.key=value, the sweep's set then its grid point
+
+
+def _trial_name(point: Mapping[str, Any]) -> str:
+    parts = [f"{key.rsplit('.', 1)[-1]}-{value}" for key, value in point.items()]
+    return re.sub(r"[^A-Za-z0-9_.-]+", "", "_".join(parts))
+
+
+def _override(key: str, value: Any) -> str:
+    dumped = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+    return f"{key}={dumped}"
+
+
+def load_sweep(path: Path) -> tuple[SweepSpec, list[Trial]]:
+    """The sweep file and its trials, every trial's configuration validated; a
+    :class:`ConfigError` names the key (and the trial) that is wrong."""
+    path = Path(path)
+    data = read_yaml(path)
+    try:
+        spec = SweepSpec.model_validate(data)
+    except ValidationError as error:
+        message = format_errors(error, SweepSpec, what=f"sweep file {path}")
+        raise ConfigError(message) from None
+    if spec.base is not None and not spec.base.is_absolute():
+        spec = spec.model_copy(update={"base": (path.parent / spec.base).resolve()})
+    base = read_yaml(spec.base) if spec.base is not None else {}
+    common = [_override(k, v) for k, v in spec.set.items()]
+    if spec.trial.episodes is not None:
+        common.append(f"train.episodes={spec.trial.episodes}")
+    common.append(f"train.torch_threads={spec.trial.torch_threads}")
+    trials = []
+    keys = list(spec.grid)
+    for values in itertools.product(*(spec.grid[k] for k in keys)):
+        point = dict(zip(keys, values, strict=True))
+        trial = Trial(
+            _trial_name(point), point, [*common, *(_override(*kv) for kv in point.items())]
+        )
+        try:
+            build_config(apply_overrides(base, trial.overrides))
+        except ConfigError as error:
+            raise ConfigError(f"sweep file {path}, trial {trial.name}: {error}") from None
+        trials.append(trial)
+    names = [t.name for t in trials]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"sweep file {path}: two trials would share a folder name ({names})")
+    return spec, trials
+
+
+def trial_budget(spec: SweepSpec, trial: Trial) -> int:
+    base = read_yaml(spec.base) if spec.base is not None else {}
+    return build_config(apply_overrides(base, trial.overrides)).train.episodes
+
+
+def trial_state(run: RunPaths, budget: int) -> str:
+    """``finished`` (for this budget), ``resume`` (it has data: ``--resume`` continues from
+    its last checkpoint, or starts it over if it has none) or ``start``."""
+    marker = run.root / TRIAL_FILE
+    if marker.exists():
+        try:
+            if json.loads(marker.read_text()).get("episodes") == budget:
+                return "finished"
+        except (OSError, ValueError):
+            pass
+    has_data = run.metrics.exists() or list_checkpoints(run.checkpoints)
+    return "resume" if has_data else "start"
+
+
+def trial_command(spec: SweepSpec, trial: Trial, results: Path, resume: bool) -> list[str]:
+    exe = Path(sys.executable).parent / "reacher-train"
+    cmd = [str(exe), "--results-dir", str(results), "--run-id", trial.name]
+    if spec.base is not None and not resume:  # a resumed run reads its own config.yaml
+        cmd += ["--config", str(spec.base)]
+    for override in trial.overrides:
+        cmd += ["--set", override]
+    return [*cmd, "--resume"] if resume else cmd
+
+
+class TrialInterrupted(RuntimeError):
+    """A trial's process was killed or stopped before its end: worth a retry."""
+
+
+class TrialFailed(RuntimeError):
+    """A trial that cannot run as configured (reacher-train exited 2): not retried."""
+
+
+def last_episode(run: RunPaths) -> dict[str, Any] | None:
+    if not run.metrics.exists():
+        return None
+    try:
+        episodes = read_records(run.metrics, "episode")
+    except ValueError:  # a line being written
+        return None
+    return episodes[-1] if episodes else None
+
+
+def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[str, Any]:
+    """One attempt at a trial (a Ray task's body): run ``reacher-train`` to the budget,
+    reporting progress to ``board``; write ``trial.json`` when it is done."""
+    import ray
+
+    run = RunPaths.of(results, trial.name)
+    budget = trial_budget(spec, trial)
+    state = trial_state(run, budget)
+    if state == "finished":
+        return json.loads((run.root / TRIAL_FILE).read_text())
+    run.root.mkdir(parents=True, exist_ok=True)
+    node = ray.get_runtime_context().get_node_id()
+    started = time.time()
+    with open(run.root / LOG_FILE, "a", encoding="utf-8") as log:
+        command = trial_command(spec, trial, results, resume=state == "resume")
+        log.write(f"$ {' '.join(command)}\n")
+        log.flush()
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            while process.poll() is None:
+                time.sleep(1.0)
+                board.update.remote(trial.name, {"episode": last_episode(run), "node": node})
+        except KeyboardInterrupt:  # the sweep was stopped: let the run save a checkpoint
+            process.send_signal(signal.SIGTERM)
+            process.wait(timeout=60)
+            raise
+    if process.returncode == EXIT_USAGE:
+        raise TrialFailed(f"trial {trial.name}: reacher-train refused to run; see {log.name}")
+    if process.returncode != 0:
+        raise TrialInterrupted(
+            f"trial {trial.name}: reacher-train exited with {process.returncode} ({log.name})"
+        )
+    final_eval = _final_eval(run, spec.trial.eval_episodes) if spec.trial.eval_episodes else None
+    last = last_episode(run) or {}
+    solved = read_records(run.metrics, "solved")
+    result = {
+        "trial": trial.name,
+        "point": trial.point,
+        "episodes": budget,
+        "episodes_done": last.get("episode"),
+        "score_mean": last.get("score_mean"),
+        "score_trailing_mean": last.get("score_trailing_mean"),
+        "solved_episode": solved[0]["episode"] if solved else None,
+        "wall_time": last.get("wall_time"),
+        "final_eval": final_eval,
+        "node": node,
+        "attempt_seconds": time.time() - started,
+    }
+    partial = run.root / (TRIAL_FILE + ".partial")
+    partial.write_text(json.dumps(result, indent=1))
+    os.replace(partial, run.root / TRIAL_FILE)
+    return result
+
+
+def _final_eval(run: RunPaths, episodes: int) -> float:
+    """The mean score of the run's final policy over ``episodes`` deterministic episodes."""
+    exe = Path(sys.executable).parent / "reacher-eval"
+    out = subprocess.run([str(exe), str(run.root), "--episodes", str(episodes)],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    return float(out.stdout.strip().splitlines()[-1].rsplit(":", 1)[1])
+
+
+def _finished_line(r: Mapping[str, Any]) -> str:
+    solved = f"solved at {r['solved_episode']}" if r["solved_episode"] else "not solved"
+    final = "" if r.get("final_eval") is None else f", final policy {r['final_eval']:.2f}"
+    return (
+        f"finished {r['trial']}: {r['episodes_done']} episodes, last score "
+        f"{r['score_mean']:.2f}, {solved}{final}, {r['wall_time'] / 60:.1f} min"
+    )
+
+
+def _progress_line(name: str, info: Mapping[str, Any], budget: int) -> str:
+    episode = info.get("episode")
+    if not episode:
+        return f"  {name}: starting"
+    return (
+        f"  {name}: episode {episode['episode']}/{budget}, score {episode['score_mean']:.2f}, "
+        f"trailing {episode['score_trailing_mean']:.2f}"
+    )
+
+
+def run_sweep(
+    sweep_file: Path,
+    results_dir: Path,
+    address: str | None = None,
+    stream: TextIO | None = None,
+    report_every: float = 30.0,
+) -> int:
+    """Run a sweep file's unfinished trials on Ray (a local instance, or the cluster at
+    ``address``); returns a process exit code."""
+    stream = stream or sys.stderr
+    spec, trials = load_sweep(sweep_file)
+    results = (Path(results_dir) / spec.name).resolve()
+    results.mkdir(parents=True, exist_ok=True)
+    budgets = {t.name: trial_budget(spec, t) for t in trials}
+    todo = [t for t in trials if trial_state(RunPaths.of(results, t.name), budgets[t.name])
+            != "finished"]  # fmt: skip
+
+    def say(text: str) -> None:
+        print(text, file=stream, flush=True)
+
+    say(f"sweep {spec.name!r}: {len(trials)} trials in {results}; "
+        f"{len(trials) - len(todo)} finished already, {len(todo)} to run")  # fmt: skip
+    failed: list[str] = []
+    if todo:
+        failed = _schedule(spec, todo, results, budgets, address, say, report_every)
+    from reacher_agent.study import format_table, summarize
+
+    try:
+        say(format_table(summarize(results)))
+    except ValueError as error:
+        say(f"no summary: {error}")
+    if failed:
+        say(f"{len(failed)} trials did not finish: {', '.join(failed)}; run the same command "
+            "again to continue them")  # fmt: skip
+        return 1
+    return 0
+
+
+def _schedule(spec, todo, results, budgets, address, say, report_every) -> list[str]:
+    import ray
+
+    _start_ray(address)
+    try:
+        Board = ray.remote(num_cpus=0)(_Board)
+        board = Board.remote()
+        task = ray.remote(run_trial).options(
+            num_cpus=spec.trial.cpus,
+            num_gpus=spec.trial.gpus,
+            max_retries=spec.trial.max_retries,
+            retry_exceptions=[TrialInterrupted],
+        )
+        pending = {task.remote(spec, t, results, board): t for t in todo}
+        failed: list[str] = []
+        last_report = time.monotonic()
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+                for ref in done:
+                    trial = pending.pop(ref)
+                    try:
+                        say(_finished_line(ray.get(ref)))
+                    except (ray.exceptions.RayError, TrialFailed, TrialInterrupted) as error:
+                        failed.append(trial.name)
+                        say(f"failed {trial.name}: {str(error).strip().splitlines()[-1]}")
+                if time.monotonic() - last_report >= report_every and pending:
+                    last_report = time.monotonic()
+                    snapshot = ray.get(board.snapshot.remote())
+                    for trial in pending.values():
+                        info = snapshot.get(trial.name, {})
+                        say(_progress_line(trial.name, info, budgets[trial.name]))
+        except KeyboardInterrupt:
+            say("stopping the sweep: the running trials save a checkpoint (run the same "
+                "command again to continue)")  # fmt: skip
+            for ref in pending:
+                ray.cancel(ref)
+            ray.wait(list(pending), num_returns=len(pending), timeout=60)
+            raise
+        return failed
+    finally:
+        ray.shutdown()
+
+
+class _Board:
+    """Where trials report their progress (a Ray actor: it works across nodes)."""
+
+    def __init__(self) -> None:
+        self.progress: dict[str, dict[str, Any]] = {}
+
+    def update(self, name: str, info: dict[str, Any]) -> None:
+        self.progress[name] = info
+
+    def snapshot(self) -> dict[str, dict[str, Any]]:
+        return self.progress
+
+
+def _start_ray(address: str | None) -> None:
+    import ray
+
+    if address:
+        ray.init(address=address, logging_level="warning", log_to_driver=False)
+        return
+    # An embedded local instance, on loopback addresses where Ray lets us choose; its servers
+    # still listen on every interface (Ray 2.61 has no option against that), so it runs with
+    # Ray's token authentication: only processes holding ~/.ray/auth_token can connect.
+    os.environ.setdefault("RAY_AUTH_MODE", "token")
+    ray.init(
+        address="local",  # a new instance of its own, never a cluster found on the machine
+        include_dashboard=False,
+        _node_ip_address="127.0.0.1",
+        logging_level="warning",
+        log_to_driver=False,
+    )

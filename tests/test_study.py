@@ -1,0 +1,98 @@
+"""The study's figures from runs' records: the paper's metrics, a long run's drops, the rounds'
+decisions and the paired comparison."""
+
+import json
+
+import numpy as np
+import pytest
+
+from reacher_agent.study import (
+    after_reaching,
+    first_reaching,
+    paired,
+    round_decisions,
+    rounds_to_95,
+    solved_episode,
+    summarize,
+    trailing_mean,
+)
+
+
+def test_trailing_and_solved_follow_the_definitions():
+    scores = np.r_[np.zeros(50), np.full(150, 31.0)]
+    assert trailing_mean(np.arange(1.0, 13.0), 10) == pytest.approx([5.5, 6.5, 7.5])
+    assert first_reaching(scores) == 60  # all ten at 31 (nine and a zero make 27.9)
+    assert solved_episode(scores) == 147  # 97 of the last 100 at 31: 30.07
+    assert solved_episode(scores[:146]) is None
+    assert rounds_to_95(scores, every=50) == pytest.approx(60 / 50)  # 95% of 31 at episode 60
+    assert rounds_to_95(scores[:5], every=50) is None
+
+
+def test_after_reaching_counts_the_worst_drop_and_the_episodes_below():
+    scores = np.r_[np.full(20, 35.0), np.full(5, 20.0), np.full(20, 36.0)]
+    after = after_reaching(scores)
+    assert after["episodes_below"] == 5
+    # the trailing 10-episode mean falls from 35 to 27.5 (five of its ten at 20)
+    assert after["worst_drop"] == pytest.approx(7.5)
+    assert after_reaching(np.full(30, 10.0)) == {"worst_drop": None, "episodes_below": None}
+
+
+def round_(winner, **means):
+    return {"winner": winner, "scores": {k: [v, v] for k, v in means.items()}}
+
+
+def test_round_decisions_count_replacements_of_a_worse_new_and_ties():
+    rounds = [
+        round_("new", old=10.0, new=20.0, mix=15.0),
+        round_("mix", old=30.0, new=25.0, mix=32.0),  # mix over a worse new: +7
+        round_("old", old=37.0, new=33.0, mix=36.0),  # old over a worse new: +4
+        round_("old", old=39.4, new=39.4, mix=39.4),  # a tie kept old
+    ]
+    d = round_decisions(rounds)
+    assert d["winners"] == {"new": 1, "mix": 1, "old": 2}
+    assert d["replaced_worse_new"] == 2 and d["ties_to_old"] == 1
+    assert d["margin_mean"] == pytest.approx(5.5) and d["margin_max"] == pytest.approx(7.0)
+
+
+def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectable():
+    out = paired([1.0, 2.0, 1.5, 0.5, 1.0])
+    assert out["n"] == 5 and out["mean"] == pytest.approx(1.2)
+    low, high = out["ci"]
+    assert low < 1.2 < high and low > 0
+    # t(0.975, 4) + t(0.80, 4) = 2.776 + 0.941 times the standard error
+    assert out["mde"] == pytest.approx(3.717 * np.std([1, 2, 1.5, 0.5, 1], ddof=1) / 5**0.5, 1e-3)
+    assert paired([1.0, None])["ci"] is None  # one pair: no interval
+
+
+def write_run(root, name, variant, seed, scores, rounds=()):
+    run = root / name
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(
+        f"profiling:\n  variant: {variant}\n  every_episodes: 2\ntrain:\n  seed: {seed}\n"
+    )
+    lines = [
+        {"event": "episode", "episode": i + 1, "score_mean": s, "episode_time": 1.0}
+        for i, s in enumerate(scores)
+    ]
+    lines += [{"event": "profiling", "eval_time": 0.1, **r} for r in rounds]
+    (run / "metrics.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    point = {"profiling.variant": variant, "train.seed": seed}
+    (run / "trial.json").write_text(json.dumps({"point": point, "final_eval": 30.0 + seed}))
+
+
+def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(tmp_path):
+    rng = np.random.default_rng(0)
+    for seed in range(4):
+        base = 30 + rng.normal(0, 1, 40)
+        write_run(tmp_path, f"v{seed}", "vanilla", seed, base.tolist())
+        rounds = [dict(round_("old", old=37.0, new=33.0), episode=2)]
+        write_run(tmp_path, f"t{seed}", "three_points", seed, (base + 1).tolist(), rounds)
+    table = summarize(tmp_path)
+    assert list(table) == ["variant=vanilla", "variant=three_points"]
+    row = table["variant=three_points"]
+    assert row["seeds"] == [0, 1, 2, 3] and row["curves"].shape == (4, 40)
+    assert row["vs_baseline"]["final"]["mean"] == pytest.approx(1.0)
+    assert row["vs_baseline"]["final_eval"]["mean"] == pytest.approx(0.0)
+    assert row["replaced_worse_new"] == 4
+    assert row["overhead_pct"] == pytest.approx(100 * 0.1 / 40)  # one 0.1 s round in 40 s
+    assert table["variant=vanilla"]["variability_reduction_pct"] == pytest.approx(0.0)
