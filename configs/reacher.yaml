@@ -80,4 +80,5 @@ rerun:                   # the Rerun dashboard (every mode but off keeps results
   web_port: 9090         # serve: the web viewer
   grpc_port: 9876        # serve and spawn: the data the viewer reads
   frames_every: 4        # decisions between 3D frames, in one episode per profiling round
-  recording_id: null     # set when a run starts; a resumed run keeps logging to it
+  keep_viewer: false     # serve: leave the web viewer running after the run
+  recording_id: null     # null: a new id per run (a resumed run keeps its own)

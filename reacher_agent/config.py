@@ -185,7 +185,8 @@ class RerunConfig(_Section):
     web_port: Port = 9090  # serve: the web viewer
     grpc_port: Port = 9876  # serve and spawn: the data the viewer reads
     frames_every: PositiveInt = 4  # decisions between 3D frames (one episode per round)
-    recording_id: str | None = None  # set at a run's first start; a resumed run keeps it
+    keep_viewer: bool = False  # serve: leave the web viewer running (the run says how to stop it)
+    recording_id: str | None = None  # None: a new id per run (kept in its checkpoints)
 
     @field_validator("mode", mode="before")
     @classmethod

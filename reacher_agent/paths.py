@@ -65,6 +65,11 @@ class RunPaths:
         return self.root / model_file_name(behavior_name)
 
     @property
+    def lock(self) -> Path:
+        """Held by the process that runs it (reacher_agent.run.RunLock)."""
+        return self.root / ".lock"
+
+    @property
     def logs(self) -> Path:
         """Where a Unity build writes ``Player-<worker-id>.log``."""
         return self.root

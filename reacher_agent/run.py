@@ -8,6 +8,7 @@ environment's random state.
 
 from __future__ import annotations
 
+import os
 import shutil
 from enum import IntEnum
 from pathlib import Path
@@ -50,21 +51,84 @@ def eval_seed(seed: int, round_: int, episode: int) -> int:
     return int(sequence.generate_state(1)[0])
 
 
+class RunLock:
+    """A run folder held by one process for its whole life: an exclusive ``flock`` on its
+    ``.lock`` file, which the OS releases when the process ends, however it ends (``kill -9``
+    leaves nothing stale). The file holds the holder's process id, for the message of whoever
+    finds it held. (``filelock``, the library, does not record who holds a lock.)"""
+
+    def __init__(self, paths: RunPaths) -> None:
+        self.paths = paths
+        self._file = None
+
+    def acquire(self) -> None:
+        import fcntl
+
+        file = open(self.paths.lock, "a+", encoding="utf-8")
+        try:
+            fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            file.seek(0)
+            holder = file.read().strip() or "unknown"
+            file.close()
+            raise RunError(
+                f"{self.paths.root} is in use by process {holder} (a reacher-train of run "
+                f"{self.paths.run_id!r}): wait for it to end, stop it (kill {holder}), or use "
+                "another --run-id"
+            ) from None
+        file.seek(0)
+        file.truncate()
+        file.write(f"{os.getpid()}\n")
+        file.flush()
+        self._file = file
+
+    def release(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def held_by(paths: RunPaths) -> int | None:
+    """The process id holding the run's folder, or None if no process does."""
+    import fcntl
+
+    if not paths.lock.exists():
+        return None
+    with open(paths.lock, encoding="utf-8") as file:
+        try:
+            fcntl.flock(file, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            text = file.read().strip()
+            return int(text) if text.isdigit() else -1
+        return None
+
+
 class Prepared(NamedTuple):
     paths: RunPaths
     resume: bool  # continue from the last checkpoint
     note: str | None  # what the run should say it did about its folder
+    lock: RunLock  # held until the process ends
 
 
 def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Prepared:
-    """The run's folder, checked against ``--resume`` and ``--force``. A run folder without a
-    checkpoint (stopped before its first) resumes by starting over: nothing learned was saved."""
+    """The run's folder, held for this process and checked against ``--resume`` and
+    ``--force``. A run folder without a checkpoint (stopped before its first) resumes by
+    starting over: nothing learned was saved."""
     paths = RunPaths.of(results_dir, run_id)
+    if resume and not (paths.metrics.exists() or paths.checkpoints.exists()):
+        raise RunError(f"nothing to resume: {paths.root} holds no run. Start it without --resume.")
+    try:
+        paths.root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(
+            f"cannot create the run folder {paths.root}: {error.strerror}; pass a --results-dir "
+            "you can write to"
+        ) from None
+    lock = RunLock(paths)
+    lock.acquire()  # before looking: two processes never both find the folder free
     has_data = paths.metrics.exists() or paths.checkpoints.exists()
     checkpointed = bool(ckpt.list_checkpoints(paths.checkpoints))
     note = None
-    if resume and not has_data:
-        raise RunError(f"nothing to resume: {paths.root} holds no run. Start it without --resume.")
     if resume and not checkpointed:
         note = (
             f"{paths.root} has no checkpoint yet (the run stopped before its first): "
@@ -74,6 +138,7 @@ def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Pr
         resume = False
     elif has_data and not resume:
         if not force:
+            lock.release()
             what = "Use --resume to continue it" if checkpointed else (
                 "It has no checkpoint yet: use --resume to start it over")  # fmt: skip
             raise RunError(
@@ -81,14 +146,15 @@ def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Pr
                 f"--force to overwrite it, or another --run-id."
             )
         _clear(paths)
-    paths.root.mkdir(parents=True, exist_ok=True)
-    return Prepared(paths, resume, note)
+    return Prepared(paths, resume, note, lock)
 
 
 def _clear(paths: RunPaths) -> None:
     """Remove a run's previous results (the folder itself stays, with its lock)."""
     if paths.root.is_dir():
         for entry in paths.root.iterdir():
+            if entry == paths.lock:
+                continue
             if entry.is_dir() and not entry.is_symlink():
                 shutil.rmtree(entry)
             else:

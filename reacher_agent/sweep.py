@@ -53,6 +53,7 @@ from reacher_agent.config import (
 )
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.paths import RunPaths
+from reacher_agent.run import held_by
 
 TRIAL_FILE = "trial.json"  # in a trial's run folder once it has finished
 LOG_FILE = "reacher-train.log"  # the trial's console output, appended attempt by attempt
@@ -209,6 +210,7 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
     if state == "finished":
         return json.loads((run.root / TRIAL_FILE).read_text())
     run.root.mkdir(parents=True, exist_ok=True)
+    _wait_for_the_folder(run)
     node = ray.get_runtime_context().get_node_id()
     started = time.time()
     with open(run.root / LOG_FILE, "a", encoding="utf-8") as log:
@@ -250,6 +252,14 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
     partial.write_text(json.dumps(result, indent=1))
     os.replace(partial, run.root / TRIAL_FILE)
     return result
+
+
+def _wait_for_the_folder(run: RunPaths, seconds: float = 120.0) -> None:
+    """A retried trial can start while its old process still saves its last checkpoint: wait
+    for the run folder's lock (reacher_agent.run.RunLock) to be free."""
+    deadline = time.monotonic() + seconds
+    while held_by(run) is not None and time.monotonic() < deadline:
+        time.sleep(0.5)
 
 
 def _final_eval(run: RunPaths, episodes: int) -> float:

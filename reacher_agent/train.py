@@ -132,6 +132,7 @@ def make_rerun_sink(
         solved_score=config.train.solved_score,
         window=config.train.solved_window,
         history=history,
+        keep_viewer=r.keep_viewer,
     )
     if sink.viewer_url:
         print(f"Rerun web viewer: {sink.viewer_url}", file=sys.stderr, flush=True)
@@ -210,9 +211,11 @@ def train(
         _copy_atomically(summary.last_checkpoint / model.name, model)
         return summary
     finally:
-        if sinks is not None:
-            sinks.close()
-        env.close()
+        try:
+            env.close()  # first: a build is never left running, whatever the sinks do
+        finally:
+            if sinks is not None:
+                sinks.close()
 
 
 def _copy_atomically(source: Path, target: Path) -> None:

@@ -364,11 +364,19 @@ class Trainer:
         return on_step
 
     def _recover(self, error: EnvironmentCrashed, what: str) -> None:
-        """Restart a crashed environment (within the run's budget of restarts)."""
-        count = self.restarts.spend(error)
-        self.sinks.write(
-            {"event": "note", "restarts": count,
-             "message": f"environment crashed ({error}); restarting it "
-             f"({count}/{self.restarts.limit}) and {what}"}
-        )  # fmt: skip
-        self.env.restart()
+        """Restart a crashed environment (within the run's budget of restarts). If it cannot
+        be brought back, the run saves what it has learned before it stops."""
+        try:
+            count = self.restarts.spend(error)
+            self.sinks.write(
+                {"event": "note", "restarts": count,
+                 "message": f"environment crashed ({error}); restarting it "
+                 f"({count}/{self.restarts.limit}) and {what}"}
+            )  # fmt: skip
+            moved = self.env.restart()
+        except Exception:
+            self.checkpoint("interrupted", "the environment could not be brought back: saved "
+                            "{path}; continue with --resume once it is fixed")  # fmt: skip
+            raise
+        if moved:
+            self.sinks.write({"event": "note", "message": moved})

@@ -330,3 +330,28 @@ def test_a_run_checkpointed_by_an_earlier_version_resumes(tmp_path):
     assert [r["episode"] for r in records(tmp_path / "v1")] == [1, 2, 3]
     assert [r["round"] for r in records(tmp_path / "v1", "profiling")] == [1, 2, 3]
     assert "score_trailing_mean" in records(tmp_path / "v1")[0]  # old names read as today's
+
+
+def test_a_run_folder_is_held_by_one_process_for_its_whole_life(tmp_path):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "same",
+           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=3"]  # fmt: skip
+    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        checkpoint = tmp_path / "same" / "checkpoints" / "episode-000003"
+        deadline = time.time() + 240
+        while not checkpoint.exists() and time.time() < deadline:
+            time.sleep(0.05)
+        for extra in ([], ["--resume"], ["--force"]):
+            second = train(tmp_path, "--run-id", "same", "--episodes", "50", *extra, check=False)
+            assert second.returncode == 2, second.stderr
+            assert f"{tmp_path / 'same'} is in use by process {first.pid}" in second.stderr
+        # reading it is fine
+        evaluation = subprocess.run([str(BIN / "reacher-eval"), str(tmp_path / "same")],
+                                    capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert evaluation.returncode == 0, evaluation.stderr
+    finally:
+        first.send_signal(signal.SIGKILL)
+        first.wait()
+    # kill -9 leaves no stale lock
+    resumed = train(tmp_path, "--run-id", "same", "--resume", "--episodes", "2")
+    assert "resumed from" in resumed.stderr

@@ -3,7 +3,6 @@ of UnityEnvironment that unity_env.mlagents_client replaces, checked against the
 own code."""
 
 import importlib.util
-import socket
 from pathlib import Path
 
 import mlagents_envs
@@ -17,6 +16,7 @@ from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessagePro
 from mlagents_envs.environment import UnityEnvironment
 from mlagents_envs.exception import UnityWorkerInUseException
 from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
+from ports import free_port
 
 from unity_env import mlagents_protobuf
 from unity_env.mlagents_client import LoopbackCommunicator, ReacherUnityEnvironment
@@ -113,12 +113,6 @@ def test_no_agents_no_actions_as_in_mlagents():
 
 
 # -- the communicator ------------------------------------------------------------------------
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_a_second_trainer_cannot_share_the_port():

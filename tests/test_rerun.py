@@ -2,6 +2,8 @@
 shows it."""
 
 import os
+import signal
+import socket
 import subprocess
 import sys
 import time
@@ -11,6 +13,7 @@ import psutil
 import pytest
 import rerun.chunk as rc
 from browser import Browser, chromium_path, count_color, save_png
+from ports import free_port
 
 from reacher_agent.checkpoint import load_checkpoint
 from reacher_agent.metrics.jsonl import read_records
@@ -116,19 +119,19 @@ def episode_record(e):
     reason="needs Debian's chromium (.ci/run installs it and requires this test)",
 )
 def test_web_viewer_on_loopback_shows_the_returns_plot(tmp_path):
-    sink = RerunSink(
-        "serve", "web-test", num_arms=4, path=tmp_path / "w.rrd", web_port=19090, grpc_port=19876
-    )
+    web, grpc = free_port(), free_port()
+    sink = RerunSink("serve", "web-test", num_arms=4, path=tmp_path / "w.rrd", web_port=web,
+                     grpc_port=grpc)  # fmt: skip
     try:
         for e in range(1, 41):
             sink.write(episode_record(e))
-        sink.rec.flush()
+        sink.live.flush()
         listening = {
             c.laddr.port: c.laddr.ip
             for c in psutil.net_connections("tcp")
-            if c.status == psutil.CONN_LISTEN and c.laddr.port in (19090, 19876)
+            if c.status == psutil.CONN_LISTEN and c.laddr.port in (web, grpc)
         }
-        assert listening == {19090: "127.0.0.1", 19876: "127.0.0.1"}  # loopback only
+        assert listening == {web: "127.0.0.1", grpc: "127.0.0.1"}  # loopback only
         with Browser() as browser:
             browser.goto(sink.viewer_url)
             blue = 0
@@ -146,3 +149,94 @@ def test_web_viewer_on_loopback_shows_the_returns_plot(tmp_path):
         assert green >= 300  # the trailing-100 mean
     finally:
         sink.close()
+
+
+# -- viewers that go away, viewers that must not stay --------------------------------------
+
+
+def port_free(port):
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def processes_with(text):
+    return [
+        p for p in psutil.process_iter(["cmdline"]) if text in " ".join(p.info["cmdline"] or [])
+    ]
+
+
+def start_train(tmp_path, *args):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST, *args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_episodes(run, n, proc, seconds=240):
+    deadline = time.time() + seconds
+    while time.time() < deadline and proc.poll() is None:
+        if (run / "metrics.jsonl").exists() and len(metrics(run, "episode")) >= n:
+            return
+        time.sleep(0.1)
+
+
+@pytest.mark.parametrize("stop", [None, signal.SIGINT, signal.SIGTERM], ids=["end", "int", "term"])
+def test_serve_mode_stops_its_web_viewer_with_the_run(tmp_path, stop):
+    web, grpc = free_port(), free_port()
+    flags = ["--run-id", "s", "--episodes", "30" if stop else "1", "--rerun", "serve",
+             "--set", f"rerun.web_port={web}", "--set", f"rerun.grpc_port={grpc}"]  # fmt: skip
+    proc = start_train(tmp_path, *flags)
+    if stop:
+        wait_for_episodes(tmp_path / "s", 1, proc)
+        assert processes_with(f"--web-viewer-port {web}")  # the viewer is up meanwhile
+        proc.send_signal(stop)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode in (0, 128 + (stop or 0)), stderr
+    assert "Rerun web viewer: http://127.0.0.1:" in stderr
+    assert processes_with(f"--web-viewer-port {web}") == []  # nothing left behind
+    assert port_free(web) and port_free(grpc)
+
+
+def test_a_kept_web_viewer_outlives_the_run_and_says_how_to_stop_it(tmp_path):
+    web, grpc = free_port(), free_port()
+    result = train(tmp_path, "--run-id", "k", "--episodes", "1", "--rerun", "serve",
+                   "--set", f"rerun.web_port={web}", "--set", f"rerun.grpc_port={grpc}",
+                   "--set", "rerun.keep_viewer=true")  # fmt: skip
+    [viewer] = processes_with(f"--web-viewer-port {web}")
+    try:
+        assert f"stop it with: kill {viewer.pid}" in result.stderr
+    finally:
+        viewer.kill()
+
+
+def test_a_viewer_that_is_not_there_gets_one_warning_and_the_recording_is_complete(tmp_path):
+    port = free_port()
+    result = train(tmp_path, "--run-id", "c", "--episodes", "2", "--rerun", "connect",
+                   "--rerun-url", f"rerun+http://127.0.0.1:{port}/proxy")  # fmt: skip
+    assert result.stderr.count("could not be reached") == 1, result.stderr
+    assert "2 episodes, not solved" in result.stderr and "Traceback" not in result.stderr
+    rows, _ = recording(tmp_path / "c" / "c.rrd")
+    assert sorted(ep for ep, _ in rows["/returns/episode_mean"]) == [1, 2]
+
+
+def test_a_viewer_that_stops_mid_run_costs_the_run_nothing(tmp_path):
+    from reacher_agent.metrics.rerun_sink import _viewer_binary
+
+    port = free_port()
+    serve = [_viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    viewer = subprocess.Popen(serve, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(2)
+        proc = start_train(tmp_path, "--run-id", "m", "--episodes", "3", "--rerun", "connect",
+                           "--rerun-url", f"rerun+http://127.0.0.1:{port}/proxy")  # fmt: skip
+        wait_for_episodes(tmp_path / "m", 1, proc)
+        viewer.kill()  # closed, asleep, a network change
+        _, stderr = proc.communicate(timeout=240)
+    finally:
+        viewer.kill()
+    assert proc.returncode == 0, stderr
+    assert "3 episodes, not solved" in stderr and "Traceback" not in stderr
+    rows, _ = recording(tmp_path / "m" / "m.rrd")
+    assert sorted(ep for ep, _ in rows["/returns/episode_mean"]) == [1, 2, 3]

@@ -6,7 +6,6 @@ on this machine running trials on both nodes."""
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -14,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ports import free_port
 
 from reacher_agent.config import ConfigError
 from reacher_agent.metrics.jsonl import read_records
@@ -172,12 +172,6 @@ def test_a_trial_whose_process_is_killed_is_retried_from_its_checkpoint_to_the_s
 
 
 # -- on a cluster of two nodes -------------------------------------------------------------
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_a_sweep_on_a_two_node_cluster_runs_trials_on_both(tmp_path):

@@ -32,6 +32,7 @@ class ToyEnv:
 
     def __init__(self, reward=0.01, fail=None):
         self.reward, self.fail = reward, dict(fail or {})  # reset count -> exception at step 5
+        self.moved_note = None
         self.resets = self.restarts = 0
 
     def reset(self, seed=None, options=None):
@@ -51,6 +52,7 @@ class ToyEnv:
 
     def restart(self):
         self.restarts += 1
+        return self.moved_note if self.restarts == 1 else None
 
     def close(self):
         pass
@@ -184,12 +186,23 @@ def test_a_crashed_environment_is_restarted_and_the_episode_played_again(tmp_pat
     )
 
 
+def test_a_restart_that_had_to_move_says_so(tmp_path):
+    env = ToyEnv(fail={2: EnvironmentCrashed("gone")})
+    env.moved_note = "port 5005 was taken ...; moved to worker id 1 (port 5006)"
+    trainer, sink, _ = make_trainer(tmp_path, env=env, episodes=2)
+    trainer.run()
+    assert [n["message"] for n in sink.of("note")][1] == env.moved_note
+
+
 def test_restarts_are_bounded(tmp_path):
     env = ToyEnv(fail={n: EnvironmentCrashed("gone") for n in range(1, 10)})
     trainer, sink, _ = make_trainer(tmp_path, env=env, max_restarts=2)
     with pytest.raises(EnvironmentCrashed, match="restarted 2 times already"):
         trainer.run()
     assert env.restarts == 2 and len(sink.of("note")) == 2
+    # what it learned is saved before it stops
+    [stopped] = sink.of("interrupted")
+    assert "could not be brought back" in stopped["message"] and "--resume" in stopped["message"]
 
 
 def test_ctrl_c_saves_a_checkpoint_of_the_episodes_done(tmp_path):

@@ -1,17 +1,18 @@
 """The Unity path, for real: mlagents-envs' UnityEnvironment launches the stand-in build (a
 program speaking the ML-Agents wire protocol), through the adapter and through reacher-train."""
 
-import itertools
 import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
+from ports import free_port
 
 from unity_env import make_env
 from unity_env.spec import MAX_DECISIONS
@@ -20,17 +21,6 @@ from unity_env.standin_build import install
 from unity_env.unity import BuildCrashed, UnityBuildError, UnityReacher
 
 BIN = Path(sys.executable).parent
-_ports = itertools.count(5300 + (os.getpid() % 200) * 10)
-
-
-def free_port():
-    for port in _ports:
-        with socket.socket() as s:
-            try:
-                s.bind(("localhost", port))
-            except OSError:
-                continue
-            return port
 
 
 @pytest.fixture(scope="module")
@@ -188,6 +178,7 @@ def dying_build(tmp_path, after_steps):
 
 
 def test_reacher_train_restarts_a_build_that_dies_and_carries_on(tmp_path):
+    # the build comes back on its own port (the restart reuses it at once)
     result = train(
         tmp_path, "--run-id", "flaky", "--episodes", "1",
         "--unity-binary", str(dying_build(tmp_path, after_steps=300)),
@@ -196,6 +187,54 @@ def test_reacher_train_restarts_a_build_that_dies_and_carries_on(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "environment crashed" in result.stderr and "restarting it (1/3)" in result.stderr
     assert [r["episode"] for r in episodes(tmp_path / "flaky")] == [1]
+
+
+def crash(env):
+    """Kill the build mid-episode, as a crash does, and let the adapter notice."""
+    env.reset()
+    os.kill(env._env._process.pid, signal.SIGKILL)
+    with pytest.raises(BuildCrashed):
+        for _ in range(5):
+            env.step(np.zeros((20, 4), dtype=np.float32))
+    env._env._close(0)  # what restart() does first: the trainer's port is free now
+    env._env = None
+
+
+def squat(port):
+    s = socket.socket()
+    s.bind(("127.0.0.1", port))
+    s.listen()
+    return s
+
+
+def test_a_restart_whose_port_was_taken_meanwhile_waits_then_moves_to_a_free_worker_id(
+    build, tmp_path, monkeypatch
+):
+    monkeypatch.setattr("unity_env.unity.PORT_WAIT", 2.0)
+    port = free_port(count=2)
+    env = UnityReacher(build, base_port=port, log_folder=tmp_path)
+    try:
+        crash(env)
+        with squat(port):  # another process took it while the build was down
+            note = env.restart()
+        assert note == (f"port {port} was taken by another process while the build was down; "
+                        f"moved to worker id 1 (port {port + 1})")  # fmt: skip
+        assert env.reset().shape == (20, 33) and (tmp_path / "Player-1.log").exists()
+    finally:
+        env.close()
+
+
+def test_a_restart_gets_its_own_port_back_when_it_is_freed_in_time(build, tmp_path):
+    port = free_port()
+    env = UnityReacher(build, base_port=port, log_folder=tmp_path)
+    try:
+        crash(env)
+        squatter = squat(port)
+        threading.Timer(1.0, squatter.close).start()  # gone within PORT_WAIT
+        assert env.restart() is None and env.worker_id == 0
+        assert env.reset().shape == (20, 33)
+    finally:
+        env.close()
 
 
 def non_loopback_address():

@@ -90,8 +90,9 @@ class ArmsEnv(Protocol):
 
     def close(self) -> None: ...
 
-    def restart(self) -> None:
-        """Bring a crashed environment back; the next call must be ``reset()``."""
+    def restart(self) -> str | None:
+        """Bring a crashed environment back; the next call must be ``reset()``. Returns a note
+        for the run's records if the environment had to change something (its port)."""
         ...
 
 

@@ -10,6 +10,7 @@ the next :meth:`UnityReacher.reset`, so no episode is wasted on an extra RESET.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -32,10 +33,16 @@ from unity_env.mlagents_client import LOOPBACK, ReacherUnityEnvironment
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
 CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
+PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
+MOVES = 20  # worker ids a restart tries after its own
 
 
 class UnityBuildError(RuntimeError):
     """The build cannot be started or talked to; the message says what to do."""
+
+
+class PortTaken(UnityBuildError):
+    """The port the trainer listens on for the build is held by another process."""
 
 
 class BuildCrashed(UnityBuildError, EnvironmentCrashed):
@@ -189,8 +196,10 @@ class UnityReacher:
                 pass
             self._env = None
 
-    def restart(self) -> None:
-        """Close whatever is left of the build and launch it again (after a crash)."""
+    def restart(self) -> str | None:
+        """Close whatever is left of the build and launch it again (after a crash). If another
+        process took the port meanwhile, wait up to :data:`PORT_WAIT` seconds for it, then move
+        to the next free worker id; the returned note says so (None when nothing moved)."""
         if self._env is not None:
             try:
                 self._env._close(0)
@@ -198,7 +207,30 @@ class UnityReacher:
                 pass
             self._env = None
         self._params_to_send = self.params.as_dict()
-        self._launch()
+        deadline = time.monotonic() + PORT_WAIT
+        while True:
+            try:
+                self._launch()
+                return None
+            except PortTaken:
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(0.5)
+        taken = self.base_port + self.worker_id
+        for worker_id in range(self.worker_id + 1, self.worker_id + 1 + MOVES):
+            self.worker_id = worker_id
+            try:
+                self._launch()
+            except PortTaken:
+                continue
+            return (
+                f"port {taken} was taken by another process while the build was down; moved "
+                f"to worker id {worker_id} (port {self.base_port + worker_id})"
+            )
+        raise PortTaken(
+            f"ports {taken}-{self.base_port + self.worker_id} are all taken; the build cannot "
+            "be restarted (pass another --base-port and --resume)"
+        )
 
     # -- internals -------------------------------------------------------------------------
 
@@ -225,7 +257,7 @@ class UnityReacher:
                 log_folder=None if self.log_folder is None else str(self.log_folder),
             )
         except UnityWorkerInUseException:
-            raise UnityBuildError(
+            raise PortTaken(
                 f"port {port} is taken (another training run, or a Unity Editor?); {hint}"
             ) from None
         except UnityTimeOutException:

@@ -26,5 +26,12 @@ class Sinks:
             sink.write(record)
 
     def close(self) -> None:
+        """Close every sink, even when one fails to (the first failure is raised after)."""
+        failures = []
         for sink in self.sinks:
-            sink.close()
+            try:
+                sink.close()
+            except Exception as error:
+                failures.append(error)
+        if failures:
+            raise failures[0]

@@ -14,9 +14,12 @@ The default blueprint is sent with the recording. Time lines: ``episode`` and ``
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -24,6 +27,12 @@ from typing import Any
 from urllib.parse import quote
 
 import numpy as np
+
+# rerun's gRPC client logs every failed attempt to reach a viewer that is not there, several a
+# second; the sink says so once itself (at close). Set before rerun loads; a RUST_LOG the user
+# set is kept.
+os.environ.setdefault("RUST_LOG", "warn,re_grpc_client=off,re_sdk::recording_stream=off")
+
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -35,13 +44,32 @@ CANDIDATE_COLORS = {"old": [150, 150, 150], "new": [66, 133, 244], "mix": [244, 
 ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
 
 
-def _start_web_viewer(bind: str, grpc_port: int, web_port: int) -> subprocess.Popen:
-    """The Rerun CLI from the wheel, hosting the web viewer and its gRPC data server on
-    ``bind`` (the SDK's own ``serve_grpc`` always listens on every interface)."""
-    exe = Path(sys.executable).parent / "rerun"
-    cmd = [str(exe) if exe.exists() else "rerun", "--serve-web", "--bind", bind,
-           "--port", str(grpc_port), "--web-viewer-port", str(web_port)]  # fmt: skip
-    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def _viewer_binary() -> str:
+    """The viewer binary in the wheel (the ``rerun`` console script is a Python wrapper that
+    runs it as a child of its own: stopping the wrapper would leave the viewer running)."""
+    import rerun_cli
+
+    binary = Path(rerun_cli.__file__).parent / "rerun"
+    return str(binary) if binary.exists() else "rerun"
+
+
+def _die_with_parent() -> None:
+    """In the viewer's process: end with the run, even a run killed with ``kill -9``."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _start_web_viewer(bind: str, grpc_port: int, web_port: int, keep: bool) -> subprocess.Popen:
+    """The viewer binary from the wheel, hosting the web viewer and its gRPC data server on
+    ``bind`` (the SDK's own ``serve_grpc`` always listens on every interface), in a process
+    group of its own, so that closing the sink stops it and all it started."""
+    cmd = [_viewer_binary(), "--serve-web", "--bind", bind, "--port", str(grpc_port),
+           "--web-viewer-port", str(web_port)]  # fmt: skip
+    tie = None if keep or sys.platform != "linux" else _die_with_parent
+    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True, preexec_fn=tie)  # fmt: skip
     host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
@@ -56,8 +84,39 @@ def _start_web_viewer(bind: str, grpc_port: int, web_port: int) -> subprocess.Po
                 return server
         except OSError:
             time.sleep(0.1)
-    server.terminate()
+    _stop_group(server)
     raise RuntimeError(f"the Rerun web viewer did not come up on {bind}:{grpc_port} in 30 s")
+
+
+def _stop_group(process: subprocess.Popen, wait: float = 5.0) -> None:
+    """SIGTERM to the process's group, SIGKILL if it is still there after ``wait``."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(process.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            process.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+class _Streams:
+    """``log`` and ``set_time`` to the file's recording stream and, if there is one, the live
+    viewer's: two streams of one recording id, so that a viewer that is not there (or goes
+    away) never costs the file anything."""
+
+    def __init__(self, file: rr.RecordingStream, live: rr.RecordingStream | None) -> None:
+        self.all = [file] if live is None else [file, live]
+
+    def log(self, *args: Any, **kwargs: Any) -> None:
+        for stream in self.all:
+            stream.log(*args, **kwargs)
+
+    def set_time(self, *args: Any, **kwargs: Any) -> None:
+        for stream in self.all:
+            stream.set_time(*args, **kwargs)
 
 
 def blueprint(num_arms: int) -> rrb.Blueprint:
@@ -125,30 +184,42 @@ class RerunSink:
         solved_score: float = 30.0,
         window: int = 100,
         history: Iterable[Mapping[str, Any]] = (),
+        keep_viewer: bool = False,
     ) -> None:
-        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
         self.num_arms = num_arms
         self.goal_radius = goal_radius
         self.solved_score = solved_score
         self.window = window
         self.origins = layout(num_arms)
         self.viewer_url: str | None = None
+        self.path = Path(path)
+        self.keep_viewer = keep_viewer
         self._server: subprocess.Popen | None = None
-        sinks: list[Any] = [rr.FileSink(str(path))]
+        live_url = None
         if mode == "spawn":
-            rr.spawn(port=grpc_port, connect=False)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+            rr.spawn(port=grpc_port, connect=False)  # a window of the user's: it stays open
+            live_url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
         elif mode == "connect":
-            sinks.append(rr.GrpcSink(url))
+            live_url = url
         elif mode == "serve":
-            self._server = _start_web_viewer(bind, grpc_port, web_port)
+            self._server = _start_web_viewer(bind, grpc_port, web_port, keep_viewer)
             host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
-            data = f"rerun+http://{host}:{grpc_port}/proxy"
-            sinks.append(rr.GrpcSink(data))
-            self.viewer_url = f"http://{host}:{web_port}/?url={quote(data, safe='')}"
+            live_url = f"rerun+http://{host}:{grpc_port}/proxy"
+            self.viewer_url = f"http://{host}:{web_port}/?url={quote(live_url, safe='')}"
         elif mode != "save":
             raise ValueError(f"unknown rerun mode {mode!r}")
-        self.rec.set_sinks(*sinks, default_blueprint=blueprint(num_arms))
+        self.live_url = live_url
+        self.file = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+        try:
+            self.file.set_sinks(rr.FileSink(str(path)), default_blueprint=blueprint(num_arms))
+        except Exception as error:  # the SDK raises its own errors for an unwritable file
+            self._stop_viewer()
+            raise OSError(f"cannot write the Rerun recording {path}: {error}") from None
+        self.live = None
+        if live_url is not None:
+            self.live = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+            self.live.set_sinks(rr.GrpcSink(live_url), default_blueprint=blueprint(num_arms))
+        self.rec = _Streams(self.file, self.live)
         self._static_styles()
         for record in history:
             self.write(record)
@@ -193,11 +264,52 @@ class RerunSink:
             self.rec.log("events", rr.TextLog(str(record["message"]), level=level))
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
-        if self._server is not None:
-            self._server.terminate()
-            self._server.wait(timeout=10)
+        """Complete the file; then hand what the live viewer has not taken yet to it, if it is
+        there (waiting at most a few seconds; a viewer that is gone gets one warning); then
+        stop the web viewer this sink started, unless asked to keep it."""
+        self.file.flush()
+        self.file.disconnect()
+        if self.live is not None:
+            self._close_live()
+        self._stop_viewer()
+
+    def _close_live(self, seconds: float = 3.0) -> None:
+        live, failed = self.live, []
+
+        def finish() -> None:
+            try:
+                live.flush(timeout_sec=seconds)
+                live.disconnect()
+            except RuntimeError as error:
+                failed.append(error)
+
+        closer = threading.Thread(target=finish, daemon=True)
+        closer.start()
+        closer.join(seconds + 1.0)
+        if closer.is_alive() or failed:
+            # rerun waits at exit for every stream's sinks; this one would only wait for a
+            # viewer that is gone
+            rr.unregister_shutdown()
+            print(
+                f"warning: the Rerun viewer at {self.live_url} could not be reached; the "
+                f"recording is complete in {self.path} (open it with: rerun {self.path})",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def _stop_viewer(self) -> None:
+        if self._server is None:
+            return
+        if self.keep_viewer:
+            print(
+                f"the Rerun web viewer keeps running (process {self._server.pid}, "
+                f"{self.viewer_url}); stop it with: kill {self._server.pid}",
+                file=sys.stderr,
+                flush=True,
+            )
+        else:
+            _stop_group(self._server)
+        self._server = None
 
     # -- records -----------------------------------------------------------------------------
 
