@@ -12,6 +12,7 @@ killed while writing leaves no half checkpoint behind; only the last ``keep_last
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
 import re
@@ -63,7 +64,37 @@ def save_checkpoint(
     into the folder before it is renamed into place (the policy's ONNX model). A stop signal
     that arrives meanwhile waits until it is written (:mod:`reacher_agent.stopping`)."""
     with stopping.protected():
-        return _save(directory, episode, state, replay, keep_last, extras)
+        try:
+            return _save(directory, episode, state, replay, keep_last, extras)
+        except OSError as error:
+            raise _write_failed(Path(directory), episode, state, replay, error) from None
+
+
+def _write_failed(
+    directory: Path, episode: int, state: dict[str, Any], replay: ReplayBuffer | None, error
+) -> CheckpointError:
+    """What could not be written, what it needs, where to go on from; the half checkpoint
+    removed."""
+    partial = directory / (checkpoint_name(episode) + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    needed = buffer.tell() + (replay.filled_bytes() if replay is not None else 0)
+    try:
+        free = shutil.disk_usage(directory).free
+    except OSError:
+        free = 0
+    earlier = list_checkpoints(directory)
+    last = (
+        f"the last good checkpoint is {earlier[-1]}: free some space, then continue with "
+        "--resume" if earlier else "no checkpoint was written yet: free some space and start "
+        "the run again (--resume starts it over)"
+    )  # fmt: skip
+    what = error.filename or partial
+    return CheckpointError(
+        f"could not write {what} ({error.strerror or error}): a checkpoint needs about "
+        f"{needed / 2**20:.0f} MB and {free / 2**20:.0f} MB are free in {directory}; {last}"
+    )
 
 
 def _save(directory, episode, state, replay, keep_last, extras) -> Path:

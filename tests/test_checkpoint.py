@@ -110,3 +110,20 @@ def test_find_checkpoint_gives_the_run_of_a_checkpoint_or_run_folder():
     checkpoint, run = ckpt.find_checkpoint(V1_RUN)
     assert checkpoint.name == "episode-000002" and run.config == V1_RUN / "config.yaml"
     assert ckpt.find_checkpoint(checkpoint) == (checkpoint, run)
+
+
+def test_a_full_disk_removes_the_half_checkpoint_and_says_where_to_go_on(tmp_path, monkeypatch):
+    ckpt.save_checkpoint(tmp_path, 1, state(1), small_replay(), keep_last=3)
+
+    def no_space(self, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(ReplayBuffer, "save", no_space)
+    with pytest.raises(ckpt.CheckpointError) as error:
+        ckpt.save_checkpoint(tmp_path, 2, state(2), small_replay(), keep_last=3)
+    message = str(error.value)
+    assert "could not write" in message and "replay.npz (No space left on device)" in message
+    assert "a checkpoint needs about" in message and "MB are free in" in message
+    assert f"the last good checkpoint is {tmp_path / 'episode-000001'}" in message
+    assert "--resume" in message
+    assert [p.name for p in tmp_path.iterdir()] == ["episode-000001"]  # no .partial left

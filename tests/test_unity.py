@@ -202,7 +202,7 @@ def crash(env):
 
 def squat(port):
     s = socket.socket()
-    s.bind(("127.0.0.1", port))
+    s.bind(("127.0.0.1", port))  # free: the trainer's server is stopped when close() returns
     s.listen()
     return s
 

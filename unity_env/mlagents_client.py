@@ -170,7 +170,8 @@ class LoopbackCommunicator(Communicator):
             goodbye.header.status = _CLOSED
             self.servicer.to_build.put(goodbye)
             self.servicer.closed = True
-            self.server.stop(grace=1.0)  # lets the build read the goodbye, then exit
+            # the build gets a second to read the goodbye; then the port is free again
+            self.server.stop(grace=1.0).wait(timeout=5.0)
             self.is_open = False
 
 

@@ -71,6 +71,10 @@ class ReplayBuffer:
         idx = rng.integers(0, self.size, size=batch_size)
         return Batch(*(getattr(self, name)[idx] for name in self.FIELDS))
 
+    def filled_bytes(self) -> int:
+        """What :meth:`save` writes, in bytes (about)."""
+        return sum(getattr(self, name)[: self.size].nbytes for name in self.FIELDS)
+
     def save(self, path: Path) -> None:
         """Write the filled part to ``path`` (``.npz``, no pickles)."""
         filled = slice(0, self.size)

@@ -12,6 +12,10 @@ VISUAL_ONLY = ("frame",)  # records that carry arrays for drawing, not metrics
 RENAMED = {"score_avg100": "score_trailing_mean"}
 
 
+class MetricsWriteError(OSError):
+    """metrics.jsonl could not be written (a full disk); the message says which file."""
+
+
 class JsonlSink:
     """Appends each record as a line of JSON to ``path`` and flushes it.
 
@@ -24,17 +28,29 @@ class JsonlSink:
     def __init__(self, path: Path, lines: int = 0) -> None:
         self.path = Path(path)
         self.lines = lines
-        self._file = open(self.path, "a", encoding="utf-8")
+        self._failed = False
+        try:
+            self._file = open(self.path, "a", encoding="utf-8")
+        except OSError as error:
+            raise MetricsWriteError(f"cannot write {self.path}: {error.strerror}") from None
 
     def write(self, record: Mapping[str, Any]) -> None:
         if record.get("event") in VISUAL_ONLY:
             return
-        self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
-        self._file.flush()
+        try:
+            self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
+            self._file.flush()
+        except OSError as error:
+            self._failed = True
+            raise MetricsWriteError(f"cannot write {self.path}: {error.strerror}") from None
         self.lines += 1
 
     def close(self) -> None:
-        self._file.close()
+        try:
+            self._file.close()
+        except OSError:
+            if not self._failed:  # a failure already reported is not reported twice
+                raise
 
 
 def read_records(path: Path, event: str | None = None) -> list[dict[str, Any]]:

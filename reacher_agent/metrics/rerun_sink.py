@@ -267,11 +267,15 @@ class RerunSink:
         """Complete the file; then hand what the live viewer has not taken yet to it, if it is
         there (waiting at most a few seconds; a viewer that is gone gets one warning); then
         stop the web viewer this sink started, unless asked to keep it."""
-        self.file.flush()
-        self.file.disconnect()
-        if self.live is not None:
-            self._close_live()
-        self._stop_viewer()
+        try:
+            self.file.flush()
+            self.file.disconnect()
+        except RuntimeError as error:  # the SDK's own error type for a failed write
+            raise OSError(f"cannot write the Rerun recording {self.path}: {error}") from None
+        finally:
+            if self.live is not None:
+                self._close_live()
+            self._stop_viewer()
 
     def _close_live(self, seconds: float = 3.0) -> None:
         live, failed = self.live, []
