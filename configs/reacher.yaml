@@ -4,6 +4,7 @@
 
 env:
   kind: standin          # the MuJoCo stand-in for the Unity Reacher build
+  num_envs: 1            # environments (builds) stepped together for one learner (--num-envs)
   num_arms: 20
   max_angular_speed: 7.0 # Rigidbody.maxAngularVelocity: 7 in Unity 2018 (Udacity build), 50 today
   goal_height: -1.0      # the goal circle's height: -1 in the Udacity build, 0 in current ML-Agents

@@ -39,6 +39,12 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--worker-id", type=int, help="env.unity.worker_id (default 0)")
     group.add_argument(
+        "--num-envs",
+        type=int,
+        help="environments (builds, at worker ids worker-id .. worker-id + N - 1) stepped "
+        "together for one learner, as mlagents-learn --num-envs (env.num_envs, default 1)",
+    )
+    group.add_argument(
         "--unity-bind",
         metavar="ADDRESS",
         help="the address to listen on for the build (env.unity.bind, default localhost); "
@@ -83,6 +89,7 @@ def _env_overrides(args: argparse.Namespace) -> list[str]:
         "env.unity.binary": args.unity_binary,
         "env.unity.base_port": args.base_port,
         "env.unity.worker_id": args.worker_id,
+        "env.num_envs": args.num_envs,
         "env.unity.bind": args.unity_bind,
         "env.unity.time_scale": args.time_scale,
         "env.unity.no_graphics": args.no_graphics,
@@ -195,6 +202,8 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         return _fail(str(error), EXIT_FAILED)
     except (RunError, UnityBuildError) as error:
         return _fail(str(error), EXIT_USAGE)
+    except OSError as error:  # metrics.jsonl, the recording: a full disk, a lost folder
+        return _fail(f"{error}; {_last_good(paths)}", EXIT_FAILED)
     solved = (
         f"solved at episode {summary.solved_episode}"
         if summary.solved_episode is not None
@@ -212,6 +221,15 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         file=sys.stderr,
     )
     return stop.exit_code if summary.interrupted else EXIT_OK
+
+
+def _last_good(paths) -> str:
+    from reacher_agent.checkpoint import list_checkpoints
+
+    found = list_checkpoints(paths.checkpoints)
+    if not found:
+        return "no checkpoint was written: fix it and start the run again"
+    return f"the last good checkpoint is {found[-1]}: fix it, then continue with --resume"
 
 
 def eval_parser() -> argparse.ArgumentParser:

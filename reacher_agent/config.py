@@ -64,6 +64,9 @@ class EnvConfig(_Section):
     """Which environment to train on and how it is set up."""
 
     kind: Literal["standin", "unity"] = "standin"
+    # environments stepped together for one learner (mlagents-learn --num-envs): builds at
+    # worker ids worker_id .. worker_id + num_envs - 1, or stand-ins; num_envs x arms arms
+    num_envs: PositiveInt = 1
     num_arms: PositiveInt = 20
     max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
     goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents

@@ -10,6 +10,7 @@ import os
 import shutil
 import sys
 import uuid
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,9 @@ from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
 from unity_env import make_env
 from unity_env.arms import ArmsEnv
 from unity_env.geometry import goal_radius
+from unity_env.multi import MultiArmsEnv
 from unity_env.spec import BEHAVIOR_NAME
+from unity_env.unity import UnityBuildError
 
 
 def resolve_device(name: str) -> torch.device:
@@ -53,21 +56,48 @@ def resolve_device(name: str) -> torch.device:
 
 
 def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
-    """The environment of ``config``; a Unity build writes its log into ``log_folder``."""
+    """The environment of ``config``: one, or ``env.num_envs`` stepped together (builds at
+    worker ids ``worker_id`` on); a Unity build writes its log into ``log_folder``."""
+    e = config.env
+    if e.num_envs == 1:
+        return _one_env(config, 0, log_folder)
+    names = [
+        f"build {k + 1} of {e.num_envs} (worker id {e.unity.worker_id + k})"
+        if e.kind == "unity"
+        else f"stand-in {k + 1} of {e.num_envs}"
+        for k in range(e.num_envs)
+    ]
+    # launched side by side: a Unity build takes seconds to start
+    with ThreadPoolExecutor(max_workers=e.num_envs) as pool:
+        futures = [pool.submit(_one_env, config, k, log_folder) for k in range(e.num_envs)]
+    envs, failure = [], None
+    for name, future in zip(names, futures, strict=True):
+        try:
+            envs.append(future.result())
+        except UnityBuildError as error:
+            failure = failure or type(error)(f"{name}: {error}")
+    if failure is not None:
+        for env in envs:
+            env.close()
+        raise failure
+    return MultiArmsEnv(envs, names)
+
+
+def _one_env(config: Config, index: int, log_folder: Path | None) -> ArmsEnv:
     env = config.env
     if env.kind == "unity":
         u = env.unity
         return make_env(
             "unity",
             file_name=u.binary,
-            worker_id=u.worker_id,
+            worker_id=u.worker_id + index,
             base_port=u.base_port,
             bind=u.bind,
             no_graphics=u.no_graphics,
             time_scale=u.time_scale,
             env_params=env.params,
             timeout_wait=u.timeout_wait,
-            seed=config.train.seed,
+            seed=config.train.seed + index,
             log_folder=log_folder,
             quality_level=u.quality_level,
             width=u.width,
