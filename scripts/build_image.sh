@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Build the Docker image without a Docker engine or an image registry, then train two episodes
-# inside it. What works on machines like this one (shared/reference/unity-reacher.md, 6):
+# Build the Docker image without a Docker engine or an image registry, then train inside it: a
+# run stopped with SIGTERM (as `docker stop` stops it) and resumed, and one episode on a Unity
+# build through mlagents-envs. What works on machines like this one (reference, section 6):
 #   - podman/buildah from Debian, building with --isolation chroot and the vfs storage driver;
 #   - a base image made locally: debootstrap a minimal bookworm with Python 3.11, podman import;
 #   - a wheelhouse built on the host (scripts/make_wheelhouse.sh), so the build downloads
@@ -51,7 +52,7 @@ echo "== built in $(( $(date +%s) - START )) s"
 
 echo "== image config: $("${PODMAN[@]}" image inspect --format \
   'entrypoint {{.Config.Entrypoint}} user {{.Config.User}} volumes {{.Config.Volumes}}' "$IMAGE")"
-echo "== two training episodes (a warm-up, then learning) inside the image, as uid 1000"
+echo "== training inside the image as uid 1000, stopped with SIGTERM during episode 2, resumed"
 RESULTS=$(mktemp -d)
 chmod 777 "$RESULTS"
 CTR=$(buildah "${STORE[@]}" from "$IMAGE")
@@ -59,9 +60,19 @@ trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
 # buildah run lets the image's VOLUME /results shadow a bind mount at /results (docker run -v
 # binds over it), so the host folder goes to /mnt/results and --results-dir (the last one given
 # wins) points there.
-buildah "${STORE[@]}" run --isolation chroot --user 1000:1000 \
-  --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" -- \
-  reacher-train --results-dir /mnt/results --run-id docker --episodes 2 \
+RUN=(buildah "${STORE[@]}" run --isolation chroot --user 1000:1000
+     --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" --)
+"${RUN[@]}" reacher-train --results-dir /mnt/results --run-id docker --episodes 3 \
+  --set train.torch_threads=2 &
+TRAINING=$!
+until grep -q '"event":"episode"' "$RESULTS/docker/metrics.jsonl" 2>/dev/null; do sleep 0.5; done
+sleep 2  # into episode 2, which learns
+STOPPED=$(date +%s.%N)
+pkill -TERM -f "reacher-train --results-dir /mnt/results --run-id docker"  # what docker stop sends
+set +e; wait "$TRAINING"; CODE=$?; set -e
+echo "== exit code $CODE after SIGTERM, in $(awk "BEGIN {print $(date +%s.%N) - $STOPPED}") s"
+ls "$RESULTS/docker/checkpoints"
+"${RUN[@]}" reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume \
   --set train.torch_threads=2
 ls -l "$RESULTS/docker"
 grep -c '"event":"episode"' "$RESULTS/docker/metrics.jsonl"

@@ -24,7 +24,8 @@ def _reserve(port: int) -> bool:
     return True
 
 
-def _bindable(port: int) -> bool:
+def is_free(port: int) -> bool:
+    """Whether nothing listens on ``port`` of 127.0.0.1 now."""
     with socket.socket() as s:
         try:
             s.bind(("127.0.0.1", port))
@@ -40,5 +41,5 @@ def free_port(count: int = 1) -> int:
             s.bind(("127.0.0.1", 0))
             first = s.getsockname()[1]
         ports = range(first, first + count)
-        if all(_bindable(p) for p in ports) and all(_reserve(p) for p in ports):
+        if all(is_free(p) for p in ports) and all(_reserve(p) for p in ports):
             return first

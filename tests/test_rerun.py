@@ -3,7 +3,6 @@ shows it."""
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -13,7 +12,7 @@ import psutil
 import pytest
 import rerun.chunk as rc
 from browser import Browser, chromium_path, count_color, save_png
-from ports import free_port
+from ports import free_port, is_free
 
 from reacher_agent.checkpoint import load_checkpoint
 from reacher_agent.metrics.jsonl import read_records
@@ -154,15 +153,6 @@ def test_web_viewer_on_loopback_shows_the_returns_plot(tmp_path):
 # -- viewers that go away, viewers that must not stay --------------------------------------
 
 
-def port_free(port):
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
 def processes_with(text):
     return [
         p for p in psutil.process_iter(["cmdline"]) if text in " ".join(p.info["cmdline"] or [])
@@ -196,7 +186,7 @@ def test_serve_mode_stops_its_web_viewer_with_the_run(tmp_path, stop):
     assert proc.returncode in (0, 128 + (stop or 0)), stderr
     assert "Rerun web viewer: http://127.0.0.1:" in stderr
     assert processes_with(f"--web-viewer-port {web}") == []  # nothing left behind
-    assert port_free(web) and port_free(grpc)
+    assert is_free(web) and is_free(grpc)
 
 
 def test_a_kept_web_viewer_outlives_the_run_and_says_how_to_stop_it(tmp_path):
