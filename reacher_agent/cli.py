@@ -383,6 +383,7 @@ def summarize_parser() -> argparse.ArgumentParser:
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write the curves' plot")
     parser.add_argument("--title", default=None, help="the plot's title")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the table as JSON")
+    parser.add_argument("--per-seed", action="store_true", help="also a row per run (Markdown)")
     return parser
 
 
@@ -407,7 +408,7 @@ def summarize_main(argv: Sequence[str]) -> int:
     args = summarize_parser().parse_args(argv)
     import json
 
-    from reacher_agent.study import format_table, plot, summarize
+    from reacher_agent.study import format_seeds, format_table, plot, summarize
 
     if not args.results.is_dir():
         return _fail(f"{args.results} is not a folder", EXIT_USAGE)
@@ -416,6 +417,8 @@ def summarize_main(argv: Sequence[str]) -> int:
     except (ValueError, ConfigError) as error:
         return _fail(str(error), EXIT_USAGE)
     print(format_table(table))
+    if args.per_seed:
+        print(format_seeds(table))
     if args.plot:
         plot(table, args.plot, args.title or f"{args.results.name}: mean +- std over seeds")
         print(f"plot: {args.plot}")

@@ -194,6 +194,7 @@ def summarize_groups(
             "worst_drop": [a["worst_drop"] for a in afters],
             "episodes_below": [a["episodes_below"] for a in afters],
             "final_eval": [r.final_eval for r in runs],
+            "round_winners": [[f"{x['episode']}:{x['winner']}" for x in r.rounds] for r in runs],
             "overhead_pct": float(100 * np.mean([r.eval_time / r.train_time for r in runs])),
             **decisions,
             "curves": curves,
@@ -289,6 +290,27 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             lines.append(
                 f"    vs baseline, {metric}: {p['mean']:+.2f} over {p['n']} paired seeds, 95% "
                 f"CI {ci}, smallest detectable {mde}"
+            )
+    return "\n".join(lines)
+
+
+def format_seeds(table: Mapping[str, Mapping[str, Any]]) -> str:
+    """One row per run (a Markdown table): its seed and the figures the group rows summarize."""
+    lines = [
+        "| setting | seed | final (last 10) | solved at | trailing-10 >= 30 at | worst drop after "
+        "| episodes < 30 after | final policy | rounds: winners |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, row in table.items():
+        for i in range(len(row["runs"])):
+            drop, final_eval = row["worst_drop"][i], row["final_eval"][i]
+            lines.append(
+                f"| {label} | {row['seeds'][i]} | {row['finals'][i]:.2f} | "
+                f"{row['solved'][i] or '-'} | {row['reached'][i] or '-'} | "
+                f"{'-' if drop is None else f'{drop:.2f}'} | "
+                f"{'-' if row['episodes_below'][i] is None else row['episodes_below'][i]} | "
+                f"{'-' if final_eval is None else f'{final_eval:.2f}'} | "
+                f"{' '.join(row['round_winners'][i]) or '-'} |"
             )
     return "\n".join(lines)
 

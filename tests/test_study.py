@@ -9,6 +9,7 @@ import pytest
 from reacher_agent.study import (
     after_reaching,
     first_reaching,
+    format_seeds,
     paired,
     round_decisions,
     rounds_to_95,
@@ -96,3 +97,6 @@ def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(
     assert row["replaced_worse_new"] == 4
     assert row["overhead_pct"] == pytest.approx(100 * 0.1 / 40)  # one 0.1 s round in 40 s
     assert table["variant=vanilla"]["variability_reduction_pct"] == pytest.approx(0.0)
+    rows = format_seeds(table).splitlines()
+    assert len(rows) == 2 + 8 and rows[-1].startswith("| variant=three_points | 3 |")
+    assert rows[-1].endswith("| 33.00 | 2:old |")  # its final policy, its round
