@@ -68,7 +68,9 @@ TRAINING=$!
 until grep -q '"event":"episode"' "$RESULTS/docker/metrics.jsonl" 2>/dev/null; do sleep 0.5; done
 sleep 2  # into episode 2, which learns
 STOPPED=$(date +%s.%N)
-pkill -TERM -f "reacher-train --results-dir /mnt/results --run-id docker"  # what docker stop sends
+# the training's Python process itself, not buildah or its chroot helper (docker stop signals
+# the container's PID 1, the training)
+pkill -TERM -f "^/opt/venv/bin/python[0-9.]* /opt/venv/bin/reacher-train --results-dir /mnt/results --run-id docker"
 set +e; wait "$TRAINING"; CODE=$?; set -e
 echo "== exit code $CODE after SIGTERM, in $(awk "BEGIN {print $(date +%s.%N) - $STOPPED}") s"
 ls "$RESULTS/docker/checkpoints"
