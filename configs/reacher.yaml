@@ -73,6 +73,7 @@ profiling:               # reward profiling with consensus voting (see the READM
     beta: [2.0, 2.0]
     clip: [0.75, 0.9]
   scope: actor           # actor | actor_critic
+  old_margin: 0.0        # old is kept only if it scores this much better (0: on a tie too)
 
 rerun:                   # the Rerun dashboard (every mode but off keeps results/<run-id>/<run-id>.rrd)
   mode: save             # save | spawn | connect | serve | off

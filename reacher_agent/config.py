@@ -174,6 +174,9 @@ class ProfilingConfig(_Section):
         Discriminator(lambda v: "beta spec" if isinstance(v, Mapping | BetaLambda) else "number"),
     ] = Field(default_factory=BetaLambda)
     scope: Literal["actor", "actor_critic"] = "actor"
+    # how much better (mean return) old must score than every other candidate to be kept:
+    # 0, the paper's rule, keeps old on a tie
+    old_margin: NonNegativeFloat = 0.0
 
 
 Port = Annotated[int, Field(ge=1, le=65535)]

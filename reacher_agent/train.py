@@ -136,6 +136,7 @@ def make_profiler(
             get_params=lambda: learner.profiled_parameters(p.scope),
             set_params=learner.load_profiled_parameters,
             rollouts=CandidateRollouts(env, learner.act_with, config.train.seed, store=replay),
+            old_margin=p.old_margin,
         )
     except ValueError as error:  # the voters' arm count, checked by the profiler
         raise RunError(f"profiling.voters is {p.voters}: {error}") from None

@@ -282,3 +282,16 @@ def test_profiler_state_round_trip():
     twin, _, _ = make_profiler("three_points", start=0.0)
     twin.load_state_dict(profiler.state_dict())
     assert twin.rounds == 1 and torch.equal(twin.accepted["w"], profiler.accepted["w"])
+
+
+def test_an_old_margin_keeps_old_only_when_it_is_that_much_better():
+    tie = {"old": [[39.4]] * 3, "new": [[39.4]] * 3, "mix": [[39.0]] * 3}
+    assert vote(tie).winner == "old"  # the paper's rule: a tie keeps old
+    assert vote(tie, old_margin=0.5).winner == "new"
+    assert vote(tie, old_margin=0.5).ballots == {"old": 0, "new": 3, "mix": 0}
+    clearly = {"old": [[40.0]] * 3, "new": [[39.4]] * 3}
+    assert vote(clearly, old_margin=0.5).winner == "old"  # 40 >= 39.4 + 0.5
+    split = {"old": [[39.6], [39.6], [30.0], [30.0]], "new": [[39.0], [39.0], [39.5], [39.5]]}
+    assert vote(split).winner == "old" and vote(split).ballots == {"old": 2, "new": 2}
+    # a tie in ballots: old kept only if it scores the margin better overall
+    assert vote(split, old_margin=0.5).winner == "new"

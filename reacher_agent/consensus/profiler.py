@@ -59,6 +59,8 @@ class RewardProfiler:
         get_params: a copy of the parameters in scope.
         set_params: load parameters in scope into the learner.
         rollouts: scores candidates on a plan (see :data:`Rollouts`).
+        old_margin: how much better ``old`` must score to be kept (see
+            :func:`~reacher_agent.consensus.voting.vote`); 0 keeps it on a tie.
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class RewardProfiler:
         get_params: Callable[[], Params],
         set_params: Callable[[Params], None],
         rollouts: Rollouts,
+        old_margin: float = 0.0,
     ) -> None:
         if variant not in VARIANT_CANDIDATES:
             raise ValueError(f"unknown profiling variant {variant!r}")
@@ -84,6 +87,7 @@ class RewardProfiler:
         self.get_params = get_params
         self.set_params = set_params
         self.rollouts = rollouts
+        self.old_margin = old_margin
         self.rounds = 0
         self.accepted: Params | None = None
         self.plan: EvaluationPlan | None = None
@@ -111,7 +115,7 @@ class RewardProfiler:
             pool["mix"] = mix(new, old, lam)
         candidates = {name: pool[name] for name in self.candidates}
         scored = self.rollouts(candidates, self.plan, number)  # if this fails, nothing changed
-        decision = vote(scored.returns)
+        decision = vote(scored.returns, self.old_margin)
         winner = candidates[decision.winner]
         self.set_params(winner)
         self.accepted = snapshot(winner)

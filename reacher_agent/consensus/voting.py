@@ -35,19 +35,26 @@ def split_voters(num_arms: int, voters: int) -> list[np.ndarray]:
     return [np.asarray(part) for part in np.array_split(np.arange(num_arms), voters)]
 
 
-def _best(candidates: Sequence[str], value: Mapping[str, float]) -> str:
-    """The highest value; ties go to ``old``, then to the earlier candidate."""
-    top = max(value[c] for c in candidates)
-    tied = [c for c in candidates if value[c] == top]
-    return OLD if OLD in tied else tied[0]
+def _best(candidates: Sequence[str], value: Mapping[str, float], old_margin: float = 0.0) -> str:
+    """The highest value; ties go to ``old``, then to the earlier candidate. With
+    ``old_margin`` > 0, ``old`` is kept only if it beats every other by at least that much."""
+    others = [c for c in candidates if c != OLD]
+    if OLD in candidates and (not others or value[OLD] >= max(value[c] for c in others)
+                              + old_margin):  # fmt: skip
+        return OLD
+    top = max(value[c] for c in others)
+    return next(c for c in others if value[c] == top)
 
 
-def vote(returns: Mapping[str, Sequence[Sequence[float]]]) -> Vote:
+def vote(returns: Mapping[str, Sequence[Sequence[float]]], old_margin: float = 0.0) -> Vote:
     """Decide among candidates.
 
     Args:
         returns: candidate -> per voter, that voter's evaluation returns of the candidate
             (``returns[c][v]`` is a list of episode returns). Candidates are taken in order.
+        old_margin: how much better than every other candidate ``old`` must score (a voter's
+            mean return) to be kept; 0, the paper's rule, keeps it on a tie. Then also a tie in
+            ballots goes to ``old`` only if it scores that much better overall.
     """
     candidates = list(returns)
     if not candidates:
@@ -59,11 +66,14 @@ def vote(returns: Mapping[str, Sequence[Sequence[float]]]) -> Vote:
     voter_means = {c: [float(np.mean(returns[c][v])) for v in range(voters)] for c in candidates}
     ballots = dict.fromkeys(candidates, 0)
     for v in range(voters):
-        ballots[_best(candidates, {c: voter_means[c][v] for c in candidates})] += 1
+        ballots[_best(candidates, {c: voter_means[c][v] for c in candidates}, old_margin)] += 1
     overall = {
         c: float(np.mean([r for per_voter in returns[c] for r in per_voter])) for c in candidates
     }
     most = max(ballots.values())
     tied = [c for c in candidates if ballots[c] == most]
-    winner = OLD if OLD in tied else _best(tied, overall)
+    if old_margin == 0 and OLD in tied:
+        winner = OLD
+    else:
+        winner = _best(tied, overall, old_margin)
     return Vote(winner, ballots, voter_means, overall)
