@@ -41,7 +41,7 @@ from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
 from unity_env import make_env
 from unity_env.arms import ArmsEnv
 from unity_env.geometry import goal_radius
-from unity_env.multi import MultiArmsEnv
+from unity_env.multi import InSubprocess, MultiArmsEnv
 from unity_env.spec import BEHAVIOR_NAME
 from unity_env.unity import UnityBuildError
 
@@ -56,39 +56,44 @@ def resolve_device(name: str) -> torch.device:
 
 
 def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
-    """The environment of ``config``: one, or ``env.num_envs`` stepped together (builds at
-    worker ids ``worker_id`` on); a Unity build writes its log into ``log_folder``."""
+    """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
+    process of its own (builds at worker ids ``worker_id`` on); a Unity build writes its log
+    into ``log_folder``."""
     e = config.env
     if e.num_envs == 1:
-        return _one_env(config, 0, log_folder)
+        kind, kwargs = env_spec(config, 0, log_folder)
+        return make_env(kind, **kwargs).arms
     names = [
         f"build {k + 1} of {e.num_envs} (worker id {e.unity.worker_id + k})"
         if e.kind == "unity"
         else f"stand-in {k + 1} of {e.num_envs}"
         for k in range(e.num_envs)
     ]
-    # launched side by side: a Unity build takes seconds to start
+    # started side by side: a Unity build takes seconds to start
     with ThreadPoolExecutor(max_workers=e.num_envs) as pool:
-        futures = [pool.submit(_one_env, config, k, log_folder) for k in range(e.num_envs)]
-    envs, failure = [], None
+        futures = [
+            pool.submit(InSubprocess, *env_spec(config, k, log_folder), name)
+            for k, name in enumerate(names)
+        ]
+    workers, failure = [], None
     for name, future in zip(names, futures, strict=True):
         try:
-            envs.append(future.result())
+            workers.append(future.result())
         except UnityBuildError as error:
             failure = failure or type(error)(f"{name}: {error}")
     if failure is not None:
-        for env in envs:
-            env.close()
+        for worker in workers:
+            worker.close()
         raise failure
-    return MultiArmsEnv(envs, names)
+    return MultiArmsEnv(workers, names)
 
 
-def _one_env(config: Config, index: int, log_folder: Path | None) -> ArmsEnv:
+def env_spec(config: Config, index: int, log_folder: Path | None) -> tuple[str, dict]:
+    """``make_env``'s arguments for environment ``index`` of ``config``."""
     env = config.env
     if env.kind == "unity":
         u = env.unity
-        return make_env(
-            "unity",
+        return "unity", dict(
             file_name=u.binary,
             worker_id=u.worker_id + index,
             base_port=u.base_port,
@@ -102,14 +107,13 @@ def _one_env(config: Config, index: int, log_folder: Path | None) -> ArmsEnv:
             quality_level=u.quality_level,
             width=u.width,
             height=u.height,
-        ).arms
-    return make_env(
-        env.kind,
+        )
+    return env.kind, dict(
         num_arms=env.num_arms,
         max_angular_speed=env.max_angular_speed,
         goal_height=env.goal_height,
         **env.params,
-    ).arms
+    )
 
 
 def make_profiler(

@@ -12,7 +12,7 @@ from ports import free_port
 
 from reacher_agent.metrics.jsonl import read_records
 from unity_env.arms import ArmStep, EnvironmentCrashed
-from unity_env.multi import MultiArmsEnv, env_seed
+from unity_env.multi import InProcess, InSubprocess, MultiArmsEnv, env_seed
 from unity_env.standin import StandinReacher
 from unity_env.standin_build import install
 
@@ -20,7 +20,8 @@ BIN = Path(sys.executable).parent
 
 
 def test_the_arms_of_all_environments_in_one_batch_env_0_as_if_alone():
-    multi = MultiArmsEnv([StandinReacher(3), StandinReacher(3)])
+    multi = MultiArmsEnv([InSubprocess("standin", {"num_arms": 3}, "stand-in 1"),
+                          InSubprocess("standin", {"num_arms": 3}, "stand-in 2")])  # fmt: skip
     alone = StandinReacher(3)
     assert (multi.num_arms, multi.obs_dim, multi.act_dim) == (6, 33, 4)
     assert len(set(multi.agent_ids)) == 6 and multi.agent_ids[3].endswith("?env=1")
@@ -68,7 +69,7 @@ class Flaky:
 
 def test_a_crashed_environment_is_named_and_restarted_alone():
     healthy, dying = Flaky(), Flaky(crash_at=3)
-    multi = MultiArmsEnv([healthy, dying], ["build 1 of 2", "build 2 of 2"])
+    multi = MultiArmsEnv([InProcess(healthy), InProcess(dying)], ["build 1 of 2", "build 2 of 2"])
     multi.reset(seed=0)
     multi.step(np.zeros((4, 4)))
     multi.step(np.zeros((4, 4)))
@@ -80,11 +81,16 @@ def test_a_crashed_environment_is_named_and_restarted_alone():
     assert healthy.resets == dying.resets == 2
 
 
+def test_an_environment_that_cannot_start_says_why_from_its_process(tmp_path):
+    with pytest.raises(Exception, match="Unity build not found"):
+        InSubprocess("unity", {"file_name": tmp_path / "Reacher.x86_64"}, "build 1")
+
+
 def test_environments_of_different_builds_are_refused():
     other = Flaky()
     other.obs_dim = 99
     with pytest.raises(ValueError, match="env B has behavior .* 99 observations.*must be the same"):
-        MultiArmsEnv([Flaky(), other], ["env A", "env B"])
+        MultiArmsEnv([InProcess(Flaky()), InProcess(other)], ["env A", "env B"])
 
 
 FAST = ["--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
@@ -120,3 +126,18 @@ def test_a_taken_port_names_the_build_whose_port_it_is(tmp_path):
                        "--unity-binary", build, "--base-port", port)  # fmt: skip
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert f"build 2 of 2 (worker id 1): port {port + 1} is taken" in result.stderr
+
+
+def test_a_build_that_dies_is_restarted_alone_while_the_other_waits(tmp_path):
+    from test_unity import dying_build
+
+    port = free_port(count=2)
+    build = dying_build(tmp_path, after_steps=300)  # the first launch of the two dies
+    flags = ["--num-envs", "2", "--unity-binary", build, "--base-port", port, "--timeout-wait", 20]
+    result = train(tmp_path, "--run-id", "one-dies", "--episodes", "1", *flags)
+    assert result.returncode == 0, result.stderr
+    [note] = [r for r in read_records(tmp_path / "one-dies" / "metrics.jsonl", "note")
+              if "restarting" in r["message"]]  # fmt: skip
+    assert "build" in note["message"] and "of 2 (worker id" in note["message"]
+    assert "restarting it (1/3)" in note["message"]
+    assert len(read_records(tmp_path / "one-dies" / "metrics.jsonl", "episode")[0]["scores"]) == 40

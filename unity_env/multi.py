@@ -1,17 +1,21 @@
 """Several environments as one: ``N`` builds (or stand-ins) of ``n`` arms each give the learner
 ``N x n`` arms, as ``mlagents-learn --num-envs N`` does.
 
-Each build is a process of its own; :meth:`MultiArmsEnv.step` sends every build its actions and
-waits for all of them at once (one thread each: a thread spends its time waiting on its build,
-so the builds compute side by side). A build that crashes is restarted alone; the others wait.
+Each environment runs in a process of its own (:class:`InSubprocess`, as ``mlagents-learn``'s
+``SubprocessEnvManager`` does): its build's messages are handled there, beside the learner and
+the other builds, not under the learner's interpreter lock. :meth:`MultiArmsEnv.step` sends
+every environment its actions, then collects every answer, so the builds step at once. A build
+that crashes is restarted alone; the others wait.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+import multiprocessing
+import signal
+from collections.abc import Mapping, Sequence
+from multiprocessing.connection import Connection
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,51 +30,176 @@ def env_seed(seed: int | None, index: int) -> int | None:
     return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
+class Worker(Protocol):
+    """An environment driven in two halves, so that many can work at once."""
+
+    behavior_name: str
+    agent_ids: tuple[str, ...]
+    obs_dim: int
+    act_dim: int
+    obs_scale: np.ndarray
+
+    def send(self, method: str, *args: Any) -> None: ...
+    def receive(self) -> Any: ...
+    def close(self) -> None: ...
+
+
+class InProcess:
+    """A :class:`Worker` over an environment of this process (tests, simple setups): the call
+    runs when its answer is asked for."""
+
+    def __init__(self, env: ArmsEnv) -> None:
+        self.env = env
+        self.behavior_name, self.agent_ids = env.behavior_name, env.agent_ids
+        self.obs_dim, self.act_dim, self.obs_scale = env.obs_dim, env.act_dim, env.obs_scale
+        self._pending: tuple[str, tuple] | None = None
+
+    def send(self, method: str, *args: Any) -> None:
+        self._pending = (method, args)
+
+    def receive(self) -> Any:
+        method, args = self._pending
+        self._pending = None
+        return getattr(self.env, method)(*args)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def _serve(connection: Connection, kind: str, kwargs: dict[str, Any]) -> None:
+    """The worker process: build the environment, then answer calls until told to close (or
+    until the learner's process is gone)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the learner's to handle
+    from unity_env import make_env
+
+    try:
+        env = make_env(kind, **kwargs).arms
+        connection.send(("ok", (env.behavior_name, env.agent_ids, env.obs_dim, env.act_dim,
+                                np.asarray(env.obs_scale))))  # fmt: skip
+    except Exception as error:
+        connection.send(("error", error))
+        return
+    try:
+        while True:
+            try:
+                method, args = connection.recv()
+            except EOFError:  # the learner died
+                return
+            if method == "close":
+                return
+            try:
+                connection.send(("ok", getattr(env, method)(*args)))
+            except Exception as error:
+                connection.send(("error", error))
+    finally:
+        env.close()
+
+
+class InSubprocess:
+    """A :class:`Worker` whose environment (``make_env(kind, **kwargs)``) lives in a process of
+    its own, started fresh (``spawn``: no threads or gRPC state inherited from the learner)."""
+
+    def __init__(self, kind: str, kwargs: dict[str, Any], name: str = "environment") -> None:
+        self.name = name
+        context = multiprocessing.get_context("spawn")
+        self._connection, child = context.Pipe()
+        self._process = context.Process(
+            target=_serve, args=(child, kind, kwargs), name=name, daemon=True
+        )
+        self._process.start()
+        child.close()
+        try:
+            info = self.receive()
+        except BaseException:
+            self._process.join(timeout=10)
+            raise
+        self.behavior_name, self.agent_ids, self.obs_dim, self.act_dim, self.obs_scale = info
+
+    def send(self, method: str, *args: Any) -> None:
+        try:
+            self._connection.send((method, args))
+        except (BrokenPipeError, OSError):
+            raise EnvironmentCrashed(f"{self.name}: its process is gone") from None
+
+    def receive(self) -> Any:
+        try:
+            kind, value = self._connection.recv()
+        except (EOFError, OSError):
+            raise EnvironmentCrashed(
+                f"{self.name}: its process ended (exit code {self._process.exitcode})"
+            ) from None
+        if kind == "error":
+            raise value
+        return value
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            try:
+                self._connection.send(("close", ()))
+            except (BrokenPipeError, OSError):
+                pass
+            self._process.join(timeout=15)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
+        self._connection.close()
+
+
 class MultiArmsEnv:
-    """``envs`` stepped together, their arms concatenated in order (env 0's arms first).
+    """Workers stepped together, their arms concatenated in order (worker 0's arms first).
 
     Args:
-        envs: environments with the same behavior and sizes.
-        names: how each is named in messages (``build 1 (worker id 1)``).
+        workers: environments with the same behavior and sizes (:class:`InSubprocess`,
+            :class:`InProcess`).
+        names: how each is named in messages (``build 1 of 2 (worker id 0)``).
     """
 
-    def __init__(self, envs: Sequence[ArmsEnv], names: Sequence[str] | None = None) -> None:
-        if not envs:
+    def __init__(self, workers: Sequence[Worker], names: Sequence[str] | None = None) -> None:
+        if not workers:
             raise ValueError("no environments")
-        self.envs = list(envs)
-        self.names = list(names or [f"environment {i}" for i in range(len(envs))])
-        first = self.envs[0]
-        for name, env in zip(self.names, self.envs, strict=True):
-            same = (env.behavior_name, env.obs_dim, env.act_dim) == (
+        self.workers = list(workers)
+        self.names = list(names or [f"environment {i}" for i in range(len(workers))])
+        first = self.workers[0]
+        for name, w in zip(self.names, self.workers, strict=True):
+            same = (w.behavior_name, w.obs_dim, w.act_dim) == (
                 first.behavior_name, first.obs_dim, first.act_dim)  # fmt: skip
             if not same:
                 raise ValueError(
-                    f"{name} has behavior {env.behavior_name!r} with {env.obs_dim} observations "
-                    f"and {env.act_dim} actions; {self.names[0]} has {first.behavior_name!r}, "
+                    f"{name} has behavior {w.behavior_name!r} with {w.obs_dim} observations "
+                    f"and {w.act_dim} actions; {self.names[0]} has {first.behavior_name!r}, "
                     f"{first.obs_dim} and {first.act_dim}: the builds must be the same"
                 )
         self.behavior_name = first.behavior_name
         self.obs_dim, self.act_dim, self.obs_scale = first.obs_dim, first.act_dim, first.obs_scale
         self.agent_ids = tuple(
-            f"{agent}?env={i}" for i, env in enumerate(self.envs) for agent in env.agent_ids
+            f"{agent}?env={i}" for i, w in enumerate(self.workers) for agent in w.agent_ids
         )
-        bounds = np.cumsum([0, *(env.num_arms for env in self.envs)])
+        bounds = np.cumsum([0, *(len(w.agent_ids) for w in self.workers)])
         self._rows = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
-        self._pool = ThreadPoolExecutor(max_workers=len(self.envs), thread_name_prefix="env")
         self.crashed: set[int] = set()
 
     @property
     def num_arms(self) -> int:
         return len(self.agent_ids)
 
-    def _each(self, call: Callable[[int, ArmsEnv], Any]) -> list[Any]:
-        """``call`` on every environment at once; a crash marks its environment and is raised
-        after all have answered, naming it."""
-        futures = [self._pool.submit(call, i, env) for i, env in enumerate(self.envs)]
-        results, crash = [], None
-        for i, future in enumerate(futures):
+    def _all(self, method: str, args_of) -> list[Any]:
+        """``method`` on every environment at once: every call sent, then every answer
+        collected. A crash marks its environment; it is raised after all have answered,
+        naming the environment."""
+        sent = []
+        for i, w in enumerate(self.workers):
             try:
-                results.append(future.result())
+                w.send(method, *args_of(i))
+                sent.append(True)
+            except EnvironmentCrashed:
+                self.crashed.add(i)
+                sent.append(False)
+        results, crash = [], None
+        for i, w in enumerate(self.workers):
+            try:
+                if not sent[i]:
+                    raise EnvironmentCrashed("its process is gone")
+                results.append(w.receive())
             except EnvironmentCrashed as error:
                 self.crashed.add(i)
                 crash = crash or EnvironmentCrashed(f"{self.names[i]}: {error}")
@@ -82,12 +211,11 @@ class MultiArmsEnv:
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> np.ndarray:
-        obs = self._each(lambda i, env: env.reset(seed=env_seed(seed, i), options=options))
-        return np.concatenate(obs)
+        return np.concatenate(self._all("reset", lambda i: (env_seed(seed, i), options)))
 
     def step(self, actions: np.ndarray) -> ArmStep:
         actions = np.asarray(actions)
-        steps = self._each(lambda i, env: env.step(actions[self._rows[i]]))
+        steps = self._all("step", lambda i: (actions[self._rows[i]],))
         return ArmStep(*(np.concatenate(parts) for parts in zip(*steps, strict=True)))
 
     def restart(self) -> str | None:
@@ -95,15 +223,13 @@ class MultiArmsEnv:
         next call is ``reset()``, for all)."""
         notes = []
         for i in sorted(self.crashed):
-            note = self.envs[i].restart()
+            self.workers[i].send("restart")
+            note = self.workers[i].receive()
             if note:
                 notes.append(f"{self.names[i]}: {note}")
         self.crashed.clear()
         return "; ".join(notes) or None
 
     def close(self) -> None:
-        try:
-            for env in self.envs:
-                env.close()
-        finally:
-            self._pool.shutdown(wait=False)
+        for w in self.workers:
+            w.close()
