@@ -408,7 +408,13 @@ def summarize_main(argv: Sequence[str]) -> int:
     args = summarize_parser().parse_args(argv)
     import json
 
-    from reacher_agent.study import format_seeds, format_table, plot, summarize
+    from reacher_agent.study import (
+        format_seeds,
+        format_table,
+        plot,
+        summarize,
+        unfinished_trials,
+    )
 
     if not args.results.is_dir():
         return _fail(f"{args.results} is not a folder", EXIT_USAGE)
@@ -417,6 +423,9 @@ def summarize_main(argv: Sequence[str]) -> int:
     except (ValueError, ConfigError) as error:
         return _fail(str(error), EXIT_USAGE)
     print(format_table(table))
+    left_out = unfinished_trials(args.results)
+    if left_out:
+        print(f"left out, not finished yet: {', '.join(left_out)}")
     if args.per_seed:
         print(format_seeds(table))
     if args.plot:

@@ -234,14 +234,34 @@ def group_label(point: Mapping[str, Any]) -> str:
     return ", ".join(parts) or "all"
 
 
-def summarize(results: Path, episodes: int | None = None) -> dict[str, dict[str, Any]]:
-    """The table of a sweep's results folder: its trials grouped by every grid value but the
-    seed; the baseline is the vanilla group with the same other values."""
-    runs = [
-        load_run(d, episodes)
+def _run_folders(results: Path) -> list[Path]:
+    return [
+        d
         for d in sorted(Path(results).iterdir())
         if (d / "metrics.jsonl").exists() and (d / "config.yaml").exists()
     ]
+
+
+def finished_runs(results: Path) -> list[Path]:
+    """The run folders to summarize: in a sweep's folder (its trials write ``trial.json`` when
+    they finish) only the finished trials, since a running one would cut every curve to its
+    length; in a folder of plain runs, every run."""
+    folders = _run_folders(results)
+    if any((d / TRIAL_FILE).exists() for d in folders):
+        return [d for d in folders if (d / TRIAL_FILE).exists()]
+    return folders
+
+
+def unfinished_trials(results: Path) -> list[str]:
+    """The trials of a sweep's folder that :func:`finished_runs` leaves out."""
+    finished = set(finished_runs(results))
+    return [d.name for d in _run_folders(results) if d not in finished]
+
+
+def summarize(results: Path, episodes: int | None = None) -> dict[str, dict[str, Any]]:
+    """The table of a sweep's results folder: its trials grouped by every grid value but the
+    seed; the baseline is the vanilla group with the same other values."""
+    runs = [load_run(d, episodes) for d in finished_runs(results)]
     if not runs:
         raise ValueError(f"{results} holds no runs")
     groups: dict[str, list[RunRecord]] = {}

@@ -2,6 +2,9 @@
 decisions and the paired comparison."""
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +19,10 @@ from reacher_agent.study import (
     solved_episode,
     summarize,
     trailing_mean,
+    unfinished_trials,
 )
+
+BIN = Path(sys.executable).parent
 
 
 def test_trailing_and_solved_follow_the_definitions():
@@ -65,7 +71,7 @@ def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectabl
     assert paired([1.0, None])["ci"] is None  # one pair: no interval
 
 
-def write_run(root, name, variant, seed, scores, rounds=()):
+def write_run(root, name, variant, seed, scores, rounds=(), finished=True):
     run = root / name
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(
@@ -78,7 +84,8 @@ def write_run(root, name, variant, seed, scores, rounds=()):
     lines += [{"event": "profiling", "eval_time": 0.1, **r} for r in rounds]
     (run / "metrics.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     point = {"profiling.variant": variant, "train.seed": seed}
-    (run / "trial.json").write_text(json.dumps({"point": point, "final_eval": 30.0 + seed}))
+    if finished:  # the sweep writes trial.json when a trial is done
+        (run / "trial.json").write_text(json.dumps({"point": point, "final_eval": 30.0 + seed}))
 
 
 def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(tmp_path):
@@ -88,7 +95,9 @@ def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(
         write_run(tmp_path, f"v{seed}", "vanilla", seed, base.tolist())
         rounds = [dict(round_("old", old=37.0, new=33.0), episode=2)]
         write_run(tmp_path, f"t{seed}", "three_points", seed, (base + 1).tolist(), rounds)
+    write_run(tmp_path, "t4", "three_points", 4, [1.0] * 5, finished=False)  # still running
     table = summarize(tmp_path)
+    assert unfinished_trials(tmp_path) == ["t4"]
     assert list(table) == ["variant=vanilla", "variant=three_points"]
     row = table["variant=three_points"]
     assert row["seeds"] == [0, 1, 2, 3] and row["curves"].shape == (4, 40)
@@ -100,3 +109,22 @@ def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(
     rows = format_seeds(table).splitlines()
     assert len(rows) == 2 + 8 and rows[-1].startswith("| variant=three_points | 3 |")
     assert rows[-1].endswith("| 33.00 | 2:old |")  # its final policy, its round
+
+
+def test_summarize_names_the_trials_it_left_out(tmp_path):
+    for seed in range(2):
+        write_run(tmp_path, f"v{seed}", "vanilla", seed, [30.0 + seed] * 20)
+    write_run(tmp_path, "v2", "vanilla", 2, [1.0] * 3, finished=False)
+    out = subprocess.run([str(BIN / "reacher-sweep"), "summarize", str(tmp_path)],
+                         capture_output=True, text=True)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "variant=vanilla (2 seeds, 20 episodes)" in out.stdout
+    assert "left out, not finished yet: v2" in out.stdout
+
+
+def test_a_folder_of_plain_runs_is_summarized_whole(tmp_path):
+    for seed in range(2):
+        write_run(tmp_path, f"v{seed}", "vanilla", seed, [30.0] * (20 + seed), finished=False)
+    table = summarize(tmp_path)
+    assert table["all"]["seeds"] == [0, 1] and table["all"]["episodes"] == 20
+    assert unfinished_trials(tmp_path) == []
