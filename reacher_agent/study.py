@@ -18,8 +18,9 @@ Per group of runs (one setting over seeds):
 - overhead: profiling evaluation time over training time.
 
 Against the baseline (vanilla, same other settings, the same seeds): paired differences with a
-95% bootstrap confidence interval, and the smallest difference the seeds could have detected
-(two-sided 5%, power 80%, from the paired differences' spread).
+95% bootstrap confidence interval and the paired t-test's interval and p-value, and the smallest
+difference the seeds could have detected (two-sided 5%, power 80%, from the paired differences'
+spread).
 """
 
 from __future__ import annotations
@@ -147,15 +148,24 @@ def round_decisions(rounds: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 
 def paired(differences: Sequence[float], seed: int = 0) -> dict[str, Any]:
-    """Mean of paired differences, its 95% bootstrap confidence interval, and the smallest
-    mean difference ``len(differences)`` pairs detect (two-sided 5%, power 80%)."""
+    """Mean of paired differences, its 95% bootstrap confidence interval, the paired t-test's
+    95% interval and p-value, and the smallest mean difference ``len(differences)`` pairs
+    detect (two-sided 5%, power 80%).
+
+    Both intervals, because with a handful of seeds the percentile bootstrap is too narrow (it
+    cannot reach beyond the extreme differences; with 2 pairs it is their range), while the t
+    interval assumes roughly normal differences."""
     d = np.asarray([x for x in differences if x is not None], dtype=float)
     n = len(d)
-    out: dict[str, Any] = {"n": n, "mean": float(d.mean()) if n else None, "ci": None, "mde": None}
+    out: dict[str, Any] = {"n": n, "mean": float(d.mean()) if n else None, "ci": None,
+                           "ci_t": None, "p_t": None, "mde": None}  # fmt: skip
     if n >= 2 and d.std() > 0:
         boot = stats.bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=10_000,
                                method="percentile", random_state=seed)  # fmt: skip
         out["ci"] = (float(boot.confidence_interval.low), float(boot.confidence_interval.high))
+        test = stats.ttest_1samp(d, 0.0)
+        low, high = test.confidence_interval(0.95)
+        out["ci_t"], out["p_t"] = (float(low), float(high)), float(test.pvalue)
         t = stats.t.ppf(0.975, n - 1) + stats.t.ppf(0.80, n - 1)
         out["mde"] = float(t * d.std(ddof=1) / np.sqrt(n))
     return out
@@ -306,10 +316,12 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             if p["mean"] is None:
                 continue
             ci = "-" if p["ci"] is None else f"[{p['ci'][0]:+.2f}, {p['ci'][1]:+.2f}]"
+            ci_t = "-" if p["ci_t"] is None else f"[{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
+            p_t = "-" if p["p_t"] is None else f"{p['p_t']:.3f}"
             mde = "-" if p["mde"] is None else f"{p['mde']:.2f}"
             lines.append(
                 f"    vs baseline, {metric}: {p['mean']:+.2f} over {p['n']} paired seeds, 95% "
-                f"CI {ci}, smallest detectable {mde}"
+                f"CI bootstrap {ci}, t {ci_t} (p {p_t}), smallest detectable {mde}"
             )
     return "\n".join(lines)
 

@@ -68,6 +68,11 @@ def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectabl
     assert low < 1.2 < high and low > 0
     # t(0.975, 4) + t(0.80, 4) = 2.776 + 0.941 times the standard error
     assert out["mde"] == pytest.approx(3.717 * np.std([1, 2, 1.5, 0.5, 1], ddof=1) / 5**0.5, 1e-3)
+    # the paired t-test: mean +- t(0.975, 4) x standard error, p from t = mean / standard error
+    se = np.std([1, 2, 1.5, 0.5, 1], ddof=1) / 5**0.5
+    assert out["ci_t"] == pytest.approx((1.2 - 2.776 * se, 1.2 + 2.776 * se), 1e-3)
+    assert out["p_t"] == pytest.approx(0.00926, 1e-2)
+    assert out["ci_t"][0] < low  # the bootstrap is the narrower at 5 pairs
     assert paired([1.0, None])["ci"] is None  # one pair: no interval
 
 
