@@ -384,6 +384,9 @@ def summarize_parser() -> argparse.ArgumentParser:
     parser.add_argument("--title", default=None, help="the plot's title")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write the table as JSON")
     parser.add_argument("--per-seed", action="store_true", help="also a row per run (Markdown)")
+    parser.add_argument(
+        "--rounds", action="store_true", help="also a row per profiling round (Markdown)"
+    )
     return parser
 
 
@@ -409,6 +412,7 @@ def summarize_main(argv: Sequence[str]) -> int:
     import json
 
     from reacher_agent.study import (
+        format_rounds,
         format_seeds,
         format_table,
         plot,
@@ -428,6 +432,8 @@ def summarize_main(argv: Sequence[str]) -> int:
         print(f"left out, not finished yet: {', '.join(left_out)}")
     if args.per_seed:
         print(format_seeds(table))
+    if args.rounds:
+        print(format_rounds(table))
     if args.plot:
         plot(table, args.plot, args.title or f"{args.results.name}: mean +- std over seeds")
         print(f"plot: {args.plot}")

@@ -205,6 +205,7 @@ def summarize_groups(
             "episodes_below": [a["episodes_below"] for a in afters],
             "final_eval": [r.final_eval for r in runs],
             "round_winners": [[f"{x['episode']}:{x['winner']}" for x in r.rounds] for r in runs],
+            "round_scores": [[_round_scores(x) for x in r.rounds] for r in runs],
             "overhead_pct": float(100 * np.mean([r.eval_time / r.train_time for r in runs])),
             **decisions,
             "curves": curves,
@@ -213,6 +214,12 @@ def summarize_groups(
             row["vs_baseline"] = compare(runs, base)
         table[label] = row
     return table
+
+
+def _round_scores(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A round's episode, winner, and each candidate's mean over the voters."""
+    means = {name: float(np.mean(v)) for name, v in record["scores"].items()}
+    return {"episode": record["episode"], "winner": record["winner"], "means": means}
 
 
 def _round(value: float | None) -> float | None:
@@ -344,6 +351,23 @@ def format_seeds(table: Mapping[str, Mapping[str, Any]]) -> str:
                 f"{'-' if final_eval is None else f'{final_eval:.2f}'} | "
                 f"{' '.join(row['round_winners'][i]) or '-'} |"
             )
+    return "\n".join(lines)
+
+
+def format_rounds(table: Mapping[str, Mapping[str, Any]]) -> str:
+    """One row per profiling round (a Markdown table): each candidate's mean deterministic
+    score over the voters, the winner in bold."""
+    lines = ["| setting | seed | episode | old | new | mix | winner |", "|---" * 7 + "|"]
+    for label, row in table.items():
+        for seed, rounds in zip(row["seeds"], row["round_scores"], strict=True):
+            for r in rounds:
+                cells = []
+                for name in ("old", "new", "mix"):
+                    value = r["means"].get(name)
+                    text = "-" if value is None else f"{value:.2f}"
+                    cells.append(f"**{text}**" if name == r["winner"] else text)
+                lines.append(f"| {label} | {seed} | {r['episode']} | {' | '.join(cells)} | "
+                             f"{r['winner']} |")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -120,11 +120,14 @@ def test_summarize_names_the_trials_it_left_out(tmp_path):
     for seed in range(2):
         write_run(tmp_path, f"v{seed}", "vanilla", seed, [30.0 + seed] * 20)
     write_run(tmp_path, "v2", "vanilla", 2, [1.0] * 3, finished=False)
-    out = subprocess.run([str(BIN / "reacher-sweep"), "summarize", str(tmp_path)],
+    write_run(tmp_path, "t0", "three_points", 0, [31.0] * 20,
+              [dict(round_("mix", old=30.0, new=25.0, mix=32.0), episode=2)])  # fmt: skip
+    out = subprocess.run([str(BIN / "reacher-sweep"), "summarize", str(tmp_path), "--rounds"],
                          capture_output=True, text=True)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert "variant=vanilla (2 seeds, 20 episodes)" in out.stdout
     assert "left out, not finished yet: v2" in out.stdout
+    assert "| variant=three_points | 0 | 2 | 30.00 | 25.00 | **32.00** | mix |" in out.stdout
 
 
 def test_a_folder_of_plain_runs_is_summarized_whole(tmp_path):
