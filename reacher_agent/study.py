@@ -124,6 +124,11 @@ def after_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -
     return {"worst_drop": drop, "episodes_below": int((scores[reached:] < target).sum())}
 
 
+def candidate_means(record: Mapping[str, Any]) -> dict[str, float]:
+    """A profiling round's score of each candidate: its mean over the voters."""
+    return {name: float(np.mean(v)) for name, v in record["scores"].items()}
+
+
 def round_decisions(rounds: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Winners, and the rounds where ``old`` or ``mix`` replaced a worse ``new`` (with the
     margin: the winner's mean over the voters minus ``new``'s)."""
@@ -132,7 +137,7 @@ def round_decisions(rounds: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     ties_to_old = 0
     for r in rounds:
         winners[r["winner"]] = winners.get(r["winner"], 0) + 1
-        means = {name: float(np.mean(v)) for name, v in r["scores"].items()}
+        means = candidate_means(r)
         if "new" in means and r["winner"] != "new":
             if means[r["winner"]] > means["new"]:
                 margins.append(means[r["winner"]] - means["new"])
@@ -218,8 +223,8 @@ def summarize_groups(
 
 def _round_scores(record: Mapping[str, Any]) -> dict[str, Any]:
     """A round's episode, winner, and each candidate's mean over the voters."""
-    means = {name: float(np.mean(v)) for name, v in record["scores"].items()}
-    return {"episode": record["episode"], "winner": record["winner"], "means": means}
+    return {"episode": record["episode"], "winner": record["winner"],
+            "means": candidate_means(record)}  # fmt: skip
 
 
 def _round(value: float | None) -> float | None:
@@ -255,7 +260,7 @@ def _run_folders(results: Path) -> list[Path]:
     return [
         d
         for d in sorted(Path(results).iterdir())
-        if (d / "metrics.jsonl").exists() and (d / "config.yaml").exists()
+        if RunPaths(d).metrics.exists() and RunPaths(d).config.exists()
     ]
 
 
