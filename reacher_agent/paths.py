@@ -7,6 +7,7 @@ layout::
         <run-id>.rrd           the Rerun recording
         Reacher.onnx           the policy as an ML-Agents model (named after the behavior)
         Player-<worker>.log    a Unity build's log
+        trial.json             a sweep's trial, once it has finished (reacher_agent.sweep)
         checkpoints/
             episode-000050/    state.pt + replay.npz (reacher_agent.checkpoint) + Reacher.onnx
 """
@@ -68,6 +69,11 @@ class RunPaths:
     def lock(self) -> Path:
         """Held by the process that runs it (reacher_agent.run.RunLock)."""
         return self.root / ".lock"
+
+    @property
+    def trial(self) -> Path:
+        """Written by ``reacher-sweep`` when the run, as one of its trials, has finished."""
+        return self.root / "trial.json"
 
     @property
     def logs(self) -> Path:

@@ -40,7 +40,6 @@ from reacher_agent.paths import RunPaths
 
 SEED_KEY = "train.seed"
 VARIANT_KEY = "profiling.variant"
-TRIAL_FILE = "trial.json"
 
 
 @dataclass
@@ -72,8 +71,7 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         eps = eps[:episodes]
     last = eps[-1]["episode"] if eps else 0
     rounds = [r for r in records if r["event"] == "profiling" and r["episode"] <= last]
-    trial = run.root / TRIAL_FILE
-    info = json.loads(trial.read_text()) if trial.exists() else {}
+    info = json.loads(run.trial.read_text()) if run.trial.exists() else {}
     return RunRecord(
         name=run.run_id,
         scores=np.array([r["score_mean"] for r in eps]),
@@ -269,8 +267,8 @@ def finished_runs(results: Path) -> list[Path]:
     they finish) only the finished trials, since a running one would cut every curve to its
     length; in a folder of plain runs, every run."""
     folders = _run_folders(results)
-    if any((d / TRIAL_FILE).exists() for d in folders):
-        return [d for d in folders if (d / TRIAL_FILE).exists()]
+    if any(RunPaths(d).trial.exists() for d in folders):
+        return [d for d in folders if RunPaths(d).trial.exists()]
     return folders
 
 

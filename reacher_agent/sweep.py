@@ -55,7 +55,6 @@ from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.paths import RunPaths
 from reacher_agent.run import held_by
 
-TRIAL_FILE = "trial.json"  # in a trial's run folder once it has finished
 LOG_FILE = "reacher-train.log"  # the trial's console output, appended attempt by attempt
 EXIT_USAGE = 2  # reacher-train's exit code for a bad configuration: not worth a retry
 
@@ -160,10 +159,9 @@ def trial_budget(spec: SweepSpec, trial: Trial) -> int:
 def trial_state(run: RunPaths, budget: int) -> str:
     """``finished`` (for this budget), ``resume`` (it has data: ``--resume`` continues from
     its last checkpoint, or starts it over if it has none) or ``start``."""
-    marker = run.root / TRIAL_FILE
-    if marker.exists():
+    if run.trial.exists():
         try:
-            if json.loads(marker.read_text()).get("episodes") == budget:
+            if json.loads(run.trial.read_text()).get("episodes") == budget:
                 return "finished"
         except (OSError, ValueError):
             pass
@@ -208,7 +206,7 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
     budget = trial_budget(spec, trial)
     state = trial_state(run, budget)
     if state == "finished":
-        return json.loads((run.root / TRIAL_FILE).read_text())
+        return json.loads(run.trial.read_text())
     run.root.mkdir(parents=True, exist_ok=True)
     _wait_for_the_folder(run)
     node = ray.get_runtime_context().get_node_id()
@@ -248,9 +246,9 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
         "node": node,
         "attempt_seconds": time.time() - started,
     }
-    partial = run.root / (TRIAL_FILE + ".partial")
+    partial = run.trial.with_name(run.trial.name + ".partial")
     partial.write_text(json.dumps(result, indent=1))
-    os.replace(partial, run.root / TRIAL_FILE)
+    os.replace(partial, run.trial)
     return result
 
 
