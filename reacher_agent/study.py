@@ -63,6 +63,12 @@ class RunRecord:
 def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
     """A run folder's records, its first ``episodes`` episodes (all by default)."""
     run = RunPaths(Path(run_dir))
+    info = json.loads(run.trial.read_text()) if run.trial.exists() else {}
+    if episodes is None:
+        # A finished trial's marker says how far it ran; a trial the sweep is extending to a
+        # bigger budget keeps its marker (and its final_eval) until it finishes again, so its
+        # curve is read to the marked length, the one the marker's figures belong to.
+        episodes = info.get("episodes_done")
     records = read_records(run.metrics)
     eps = [r for r in records if r["event"] == "episode"]
     if episodes is not None:
@@ -71,7 +77,6 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         eps = eps[:episodes]
     last = eps[-1]["episode"] if eps else 0
     rounds = [r for r in records if r["event"] == "profiling" and r["episode"] <= last]
-    info = json.loads(run.trial.read_text()) if run.trial.exists() else {}
     return RunRecord(
         name=run.run_id,
         scores=np.array([r["score_mean"] for r in eps]),

@@ -76,7 +76,7 @@ def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectabl
     assert paired([1.0, None])["ci"] is None  # one pair: no interval
 
 
-def write_run(root, name, variant, seed, scores, rounds=(), finished=True):
+def write_run(root, name, variant, seed, scores, rounds=(), finished=True, episodes_done=None):
     run = root / name
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(
@@ -90,7 +90,10 @@ def write_run(root, name, variant, seed, scores, rounds=(), finished=True):
     (run / "metrics.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     point = {"profiling.variant": variant, "train.seed": seed}
     if finished:  # the sweep writes trial.json when a trial is done
-        (run / "trial.json").write_text(json.dumps({"point": point, "final_eval": 30.0 + seed}))
+        info = {"point": point, "final_eval": 30.0 + seed}
+        if episodes_done is not None:
+            info["episodes_done"] = episodes_done
+        (run / "trial.json").write_text(json.dumps(info))
 
 
 def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(tmp_path):
@@ -128,6 +131,16 @@ def test_summarize_names_the_trials_it_left_out(tmp_path):
     assert "variant=vanilla (2 seeds, 20 episodes)" in out.stdout
     assert "left out, not finished yet: v2" in out.stdout
     assert "| variant=three_points | 0 | 2 | 30.00 | 25.00 | **32.00** | mix |" in out.stdout
+
+
+def test_a_trial_being_extended_is_read_to_the_length_its_marker_gives(tmp_path):
+    # a trial that finished 20 episodes and is now running on to a bigger budget: its marker
+    # (and its final policy's score) belong to episode 20, not to the curve it has reached since
+    write_run(tmp_path, "v0", "vanilla", 0, [30.0] * 20 + [10.0] * 5, episodes_done=20)
+    write_run(tmp_path, "v1", "vanilla", 1, [30.0] * 20, episodes_done=20)
+    row = summarize(tmp_path)["variant=vanilla"]
+    assert row["episodes"] == 20 and row["curves"].shape == (2, 20)
+    assert row["final_mean"] == pytest.approx(30.0)  # not the 10.0s it has run since
 
 
 def test_a_folder_of_plain_runs_is_summarized_whole(tmp_path):
