@@ -1,0 +1,162 @@
+"""Vanilla plus checkpoint selection: the rival a profiled run's final policy should beat.
+
+At the rounds' schedule (every 50 episodes), reward profiling scores the old, new and mixed
+actors deterministically and keeps the best. A user can get the same kind of selection without
+changing training at all: run vanilla, score its policy deterministically at the same episodes,
+and deploy the best snapshot. This script measures that rival on a study's trials, paired by
+seed with three_points' final policy (issue 17).
+
+Two steps, since a run keeps only its last 3 checkpoints (their replay makes each about 280 MB):
+
+    # beside the sweep, while it runs: keep every checkpoint's Reacher.onnx (530 KiB) and the
+    # trial's config.yaml under SNAPSHOTS/<trial>/ (copies only; the trials are untouched)
+    python benchmarks/checkpoint_selection.py keep benchmarks/study/profiling-goal-speed-2 SNAPSHOTS
+
+    # afterwards: score them and compare, for the trials the sweep has finished
+    python benchmarks/checkpoint_selection.py score benchmarks/study/profiling-goal-speed-2 \\
+        SNAPSHOTS --json benchmarks/study/profiling-goal-speed-2.selection.json
+
+Scoring, all through onnxruntime (the exported model a Unity user deploys), on the trial's own
+environment (its config.yaml):
+
+- selection: each vanilla snapshot at episodes 50, 100, ..., 300 over ``--select-episodes`` (2)
+  deterministic episodes of 20 arms with seed ``--select-seed`` (777), the same goals for every
+  snapshot; 40 arm-episodes each, more than the 25 (5 voters x E = 5) a round gives a candidate;
+- the deployed policy: the best selected snapshot over ``--final-episodes`` (5) episodes with
+  reacher-eval's default seed (12345), the sweep's ``final_eval`` measure, on goals the selection
+  did not see. The last snapshot of every trial (vanilla and three_points) is scored the same
+  way, so all figures compared come from the same episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from reacher_agent.config import build_config, read_yaml
+from reacher_agent.paths import RunPaths
+from reacher_agent.study import paired
+from reacher_agent.train import evaluate_model
+
+MODEL = "Reacher.onnx"
+FINAL_SEED = 12345  # reacher-eval's default, which the sweep's final_eval uses
+
+
+def keep(study: Path, snapshots: Path, poll: float) -> None:
+    """Copy each new checkpoint's model of every trial under ``study`` until interrupted."""
+    while True:
+        for trial in sorted(p for p in study.iterdir() if (p / "checkpoints").is_dir()):
+            out = snapshots / trial.name
+            (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+            if not (out / "config.yaml").exists() and (trial / "config.yaml").exists():
+                shutil.copy(trial / "config.yaml", out / "config.yaml")
+            for checkpoint in sorted((trial / "checkpoints").glob("episode-??????")):
+                target = out / "checkpoints" / checkpoint.name
+                if (checkpoint / MODEL).is_file() and not target.exists():
+                    partial = target.with_suffix(".partial")  # whole or absent, as checkpoints
+                    partial.mkdir(exist_ok=True)
+                    shutil.copy(checkpoint / MODEL, partial / MODEL)
+                    partial.rename(target)
+        time.sleep(poll)
+
+
+def snapshot(snapshots: Path, trial: str, episode: int) -> Path:
+    path = snapshots / trial / "checkpoints" / f"episode-{episode:06d}" / MODEL
+    if not path.is_file():
+        raise SystemExit(f"{path} is missing: was `keep` running for the whole trial?")
+    return path
+
+
+def score(snapshots: Path, trial: str, episode: int, episodes: int, seed: int) -> float:
+    config = build_config(read_yaml(snapshots / trial / "config.yaml"))
+    model = snapshot(snapshots, trial, episode)
+    return float(evaluate_model(config, model, episodes, seed).mean())
+
+
+def select(args: argparse.Namespace, trial: str, budget: int) -> dict:
+    """The vanilla trial's snapshots scored at the rounds' episodes, and the best one deployed."""
+    episodes = list(range(args.every, budget + 1, args.every))
+    scores = [score(args.snapshots, trial, e, args.select_episodes, args.select_seed)
+              for e in episodes]  # fmt: skip
+    best = episodes[max(range(len(scores)), key=scores.__getitem__)]  # the first of equals
+    return {
+        "selection": dict(zip(episodes, [round(s, 2) for s in scores], strict=True)),
+        "selected_episode": best,
+        "selected_final": score(args.snapshots, trial, best, args.final_episodes, FINAL_SEED),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    k = commands.add_parser("keep", help="copy each checkpoint's model while the sweep runs")
+    k.add_argument("study", type=Path)
+    k.add_argument("snapshots", type=Path)
+    k.add_argument("--poll", type=float, default=20.0, help="seconds between looks")
+    s = commands.add_parser("score", help="score the kept models and compare")
+    s.add_argument("study", type=Path)
+    s.add_argument("snapshots", type=Path)
+    s.add_argument("--every", type=int, default=50, help="episodes between selections")
+    s.add_argument("--select-episodes", type=int, default=2)
+    s.add_argument("--select-seed", type=int, default=777)
+    s.add_argument("--final-episodes", type=int, default=5)
+    s.add_argument("--json", type=Path, help="also write the figures here")
+    args = parser.parse_args()
+    if args.command == "keep":
+        keep(args.study, args.snapshots, args.poll)
+        return
+    torch.set_num_threads(1)
+    trials = {}
+    for folder in sorted(args.study.iterdir()):
+        run = RunPaths(folder)
+        if not run.trial.exists():
+            continue  # not finished (or not a trial)
+        info = json.loads(run.trial.read_text())
+        budget = info["episodes_done"]
+        row = {"point": info["point"], "final_eval": info.get("final_eval"),
+               "last_final": score(args.snapshots, folder.name, budget, args.final_episodes,
+                                   FINAL_SEED)}  # fmt: skip
+        if info["point"].get("profiling.variant") == "vanilla":
+            row.update(select(args, folder.name, budget))
+        trials[folder.name] = row
+        print(folder.name, json.dumps({k: v for k, v in row.items() if k != "point"}), flush=True)
+    by_seed: dict[str, dict[int, dict]] = {}
+    for row in trials.values():
+        point = row["point"]
+        by_seed.setdefault(point["profiling.variant"], {})[point["train.seed"]] = row
+    vanilla, profiled = by_seed.get("vanilla", {}), by_seed.get("three_points", {})
+    seeds = sorted(set(vanilla) & set(profiled))
+    if not seeds:
+        sys.exit("no seed has both a finished vanilla and a finished three_points trial")
+    comparisons = {
+        "three_points_last - vanilla_selected": paired(
+            [profiled[s]["last_final"] - vanilla[s]["selected_final"] for s in seeds]),
+        "vanilla_selected - vanilla_last": paired(
+            [vanilla[s]["selected_final"] - vanilla[s]["last_final"] for s in seeds]),
+        "three_points_last - vanilla_last": paired(
+            [profiled[s]["last_final"] - vanilla[s]["last_final"] for s in seeds]),
+    }  # fmt: skip
+    print(f"\n{len(seeds)} paired seeds {seeds}")
+    print("| seed | vanilla last | vanilla selected (episode) | three_points last |")
+    print("|---|---|---|---|")
+    for s in seeds:
+        v, t = vanilla[s], profiled[s]
+        print(f"| {s} | {v['last_final']:.2f} | {v['selected_final']:.2f} "
+              f"({v['selected_episode']}) | {t['last_final']:.2f} |")  # fmt: skip
+    for name, c in comparisons.items():
+        ci = "-" if c["ci_t"] is None else f"t [{c['ci_t'][0]:+.2f}, {c['ci_t'][1]:+.2f}]"
+        p = "" if c["p_t"] is None else f" (p {c['p_t']:.3f})"
+        print(f"{name}: {c['mean']:+.2f}, {ci}{p}")
+    if args.json:
+        args.json.write_text(json.dumps({"trials": trials, "seeds": seeds,
+                                         "comparisons": comparisons}, indent=1) + "\n")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
