@@ -12,7 +12,8 @@ Two steps, since a run keeps only its last 3 checkpoints (their replay makes eac
     # trial's config.yaml under SNAPSHOTS/<trial>/ (copies only; the trials are untouched)
     python benchmarks/checkpoint_selection.py keep benchmarks/study/profiling-goal-speed-2 SNAPSHOTS
 
-    # afterwards: score them and compare, for the trials the sweep has finished
+    # afterwards: score them and compare, for the trials the sweep has finished (trials scored
+    # into an earlier --json file whose snapshots are gone are taken from it)
     python benchmarks/checkpoint_selection.py score benchmarks/study/profiling-goal-speed-2 \\
         SNAPSHOTS --json benchmarks/study/profiling-goal-speed-2.selection.json
 
@@ -46,6 +47,7 @@ from reacher_agent.train import evaluate_model
 
 MODEL = "Reacher.onnx"
 FINAL_SEED = 12345  # reacher-eval's default, which the sweep's final_eval uses
+SETTINGS = ("every", "select_episodes", "select_seed", "final_episodes")
 
 
 def keep(study: Path, snapshots: Path, poll: float) -> None:
@@ -112,11 +114,24 @@ def main() -> None:
         keep(args.study, args.snapshots, args.poll)
         return
     torch.set_num_threads(1)
+    settings = {k: getattr(args, k) for k in SETTINGS}
+    # The snapshots are too big to keep with the study's records (30 models of 530 KiB per
+    # trial), so a later session has only the new trials' snapshots: the figures of trials
+    # scored before, with the same settings, are taken from the earlier --json file.
+    earlier = {}
+    if args.json and args.json.exists():
+        old = json.loads(args.json.read_text())
+        if old.get("settings") == settings:
+            earlier = old["trials"]
     trials = {}
     for folder in sorted(args.study.iterdir()):
         run = RunPaths(folder)
         if not run.trial.exists():
             continue  # not finished (or not a trial)
+        if folder.name in earlier and not (args.snapshots / folder.name).exists():
+            trials[folder.name] = earlier[folder.name]
+            print(folder.name, f"from {args.json}", flush=True)
+            continue
         info = json.loads(run.trial.read_text())
         budget = info["episodes_done"]
         row = {"point": info["point"], "final_eval": info.get("final_eval"),
@@ -154,8 +169,8 @@ def main() -> None:
         p = "" if c["p_t"] is None else f" (p {c['p_t']:.3f})"
         print(f"{name}: {c['mean']:+.2f}, {ci}{p}")
     if args.json:
-        args.json.write_text(json.dumps({"trials": trials, "seeds": seeds,
-                                         "comparisons": comparisons}, indent=1) + "\n")  # fmt: skip
+        out = {"settings": settings, "trials": trials, "seeds": seeds, "comparisons": comparisons}
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
 
 
 if __name__ == "__main__":
