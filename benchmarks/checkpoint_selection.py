@@ -40,13 +40,14 @@ from pathlib import Path
 
 import torch
 
+from reacher_agent.cli import EVAL_SEED
 from reacher_agent.config import build_config, read_yaml
 from reacher_agent.paths import RunPaths
 from reacher_agent.study import paired
 from reacher_agent.train import evaluate_model
 
 MODEL = "Reacher.onnx"
-FINAL_SEED = 12345  # reacher-eval's default, which the sweep's final_eval uses
+FINAL_SEED = EVAL_SEED  # reacher-eval's default, which the sweep's final_eval uses
 SETTINGS = ("every", "select_episodes", "select_seed", "final_episodes")
 
 

@@ -17,6 +17,7 @@ from reacher_agent.config import Config, ConfigError, apply_overrides, build_con
 from unity_env.arms import EnvironmentCrashed
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a stopped run: 128 + the signal (stopping)
+EVAL_SEED = 12345  # reacher-eval's environment seed, unless --seed says otherwise
 
 
 def _fail(message: str, code: int) -> int:
@@ -245,7 +246,7 @@ def eval_parser() -> argparse.ArgumentParser:
         "model (run by onnxruntime, on its run's environment if it sits in a run folder)",
     )
     parser.add_argument("--episodes", type=int, default=1, help="episodes to run (default: 1)")
-    parser.add_argument("--seed", type=int, default=12345, help="environment seed")
+    parser.add_argument("--seed", type=int, default=EVAL_SEED, help="environment seed")
     parser.add_argument("--device", help="auto, cpu, cuda or cuda:N")
     parser.add_argument(
         "--set",
