@@ -15,7 +15,7 @@ Two steps, since a run keeps only its last 3 checkpoints (their replay makes eac
     # afterwards: score them and compare, for the trials the sweep has finished (trials scored
     # into an earlier --json file whose snapshots are gone are taken from it)
     python benchmarks/checkpoint_selection.py score benchmarks/study/profiling-goal-speed-2 \\
-        SNAPSHOTS --json benchmarks/study/profiling-goal-speed-2.selection.json
+        SNAPSHOTS --json benchmarks/study/profiling-goal-speed-2.selection-every50.json
 
 Scoring, all through onnxruntime (the exported model a Unity user deploys), on the trial's own
 environment (its config.yaml):
