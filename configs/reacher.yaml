@@ -63,6 +63,7 @@ checkpoint:
   every_episodes: 10
   keep_last: 3
   save_replay: true      # needed for a resumed run to give the same curve
+  keep_models: false     # keep every checkpoint's Reacher.onnx too, for reacher-select
 
 profiling:               # reward profiling with consensus voting (see the README)
   variant: three_points  # vanilla | lookback | mixup | three_points

@@ -121,7 +121,8 @@ def _save(directory, episode, state, replay, keep_last, extras) -> Path:
 class CheckpointWriter:
     """A run's checkpoints: ``save(episode, state)`` writes the state (and the replay buffer,
     and what ``extras`` writes into the folder, if given) under ``directory``, keeping the last
-    ``keep_last``."""
+    ``keep_last``; then ``keep(episode, folder)``, if given, copies what should outlive the
+    checkpoint (``checkpoint.keep_models``), as protected from a stop signal as the write."""
 
     def __init__(
         self,
@@ -129,16 +130,22 @@ class CheckpointWriter:
         keep_last: int,
         replay: ReplayBuffer | None,
         extras: Callable[[Path], object] | None = None,
+        keep: Callable[[int, Path], object] | None = None,
     ) -> None:
         self.directory = Path(directory)
         self.keep_last = keep_last
         self.replay = replay
         self.extras = extras
+        self.keep = keep
 
     def save(self, episode: int, state: dict[str, Any]) -> Path:
-        return save_checkpoint(
-            self.directory, episode, state, self.replay, self.keep_last, self.extras
-        )
+        with stopping.protected():
+            folder = save_checkpoint(
+                self.directory, episode, state, self.replay, self.keep_last, self.extras
+            )
+            if self.keep is not None:
+                self.keep(episode, folder)
+        return folder
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

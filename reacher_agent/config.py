@@ -142,6 +142,9 @@ class CheckpointConfig(_Section):
     every_episodes: PositiveInt = 10
     keep_last: PositiveInt = 3
     save_replay: bool = True  # needed for a resumed run to match an uninterrupted one
+    # every checkpoint's Reacher.onnx also kept as Reacher/Reacher-episode-NNNNNN.onnx (about
+    # 0.5 MB each), for reacher-select to deploy the best
+    keep_models: bool = False
 
 
 class BetaLambda(_Section):

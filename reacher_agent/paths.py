@@ -6,6 +6,9 @@ layout::
         metrics.jsonl          one JSON object per line (episode, profiling, solved, ...)
         <run-id>.rrd           the Rerun recording
         Reacher.onnx           the policy as an ML-Agents model (named after the behavior)
+        selection.json         what reacher-select scored, and which model it deployed
+        Reacher/               (checkpoint.keep_models) every checkpoint's model, as
+            Reacher-episode-000050.onnx   mlagents-learn keeps Reacher/Reacher-<step>.onnx
         Player-<worker>.log    a Unity build's log
         trial.json             a sweep's trial, once it has finished (reacher_agent.sweep)
         checkpoints/
@@ -14,8 +17,11 @@ layout::
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
+
+_KEPT = re.compile(r"^(?P<behavior>.+)-episode-(?P<episode>\d{6,})\.onnx$")
 
 
 @dataclass(frozen=True)
@@ -33,9 +39,14 @@ class RunPaths:
 
     @classmethod
     def holding(cls, file: Path) -> RunPaths | None:
-        """The run a file in its folder or in one of its checkpoints belongs to, if any."""
+        """The run a file in its folder, in one of its checkpoints or among its kept models
+        belongs to, if any."""
         file = Path(file).resolve()
-        for candidate in (cls(file.parent), cls.of_checkpoint(file.parent)):
+        for candidate in (
+            cls(file.parent),
+            cls.of_checkpoint(file.parent),
+            cls(file.parent.parent),
+        ):
             if candidate.config.exists():
                 return candidate
         return None
@@ -64,6 +75,26 @@ class RunPaths:
         """The policy's ML-Agents model, as ``mlagents-learn`` names it: ``Reacher.onnx`` for
         the behavior ``Reacher?team=0``."""
         return self.root / model_file_name(behavior_name)
+
+    def kept_model(self, behavior_name: str, episode: int) -> Path:
+        """Where ``checkpoint.keep_models`` keeps the model of episode ``episode``'s checkpoint:
+        ``Reacher/Reacher-episode-000050.onnx``."""
+        name = behavior_name.split("?", 1)[0]
+        return self.root / name / f"{name}-episode-{episode:06d}.onnx"
+
+    def kept_models(self) -> list[tuple[int, Path]]:
+        """The models ``checkpoint.keep_models`` kept, ``(episode, path)``, oldest first."""
+        found = []
+        for path in self.root.glob("*/*-episode-*.onnx"):
+            match = _KEPT.match(path.name)
+            if match and match["behavior"] == path.parent.name:
+                found.append((int(match["episode"]), path))
+        return sorted(found)
+
+    @property
+    def selection(self) -> Path:
+        """Written by ``reacher-select``: the kept models' scores and the one deployed."""
+        return self.root / "selection.json"
 
     @property
     def lock(self) -> Path:

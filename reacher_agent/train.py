@@ -225,11 +225,20 @@ def train(
         sinks.sinks.append(console or ConsoleSink(t.episodes, saved["episode"], t.solved_window))
 
         model = paths.model(env.behavior_name)  # Reacher.onnx, beside every checkpoint too
+
+        def keep_model(episode: int, checkpoint: Path) -> None:  # checkpoint.keep_models
+            kept = paths.kept_model(env.behavior_name, episode)
+            kept.parent.mkdir(exist_ok=True)
+            _copy_atomically(checkpoint / model.name, kept)
+
+        if resume:  # models kept after the checkpoint resumed from belong to a future replayed
+            _forget_kept_models(paths, after=saved["episode"])
         writer = ckpt.CheckpointWriter(
             paths.checkpoints,
             config.checkpoint.keep_last,
             replay if config.checkpoint.save_replay else None,
             extras=lambda folder: export_policy(learner, folder / model.name),
+            keep=keep_model if config.checkpoint.keep_models else None,
         )
         trainer = Trainer(
             env, learner, policy, learning, profiler, sinks, journal, writer,
@@ -244,6 +253,7 @@ def train(
         summary = trainer.run()
         # the model of the policy the run ends with: its last checkpoint's
         _copy_atomically(summary.last_checkpoint / model.name, model)
+        paths.selection.unlink(missing_ok=True)  # what reacher-select deployed is replaced
         return summary
     finally:
         try:
@@ -257,6 +267,12 @@ def _copy_atomically(source: Path, target: Path) -> None:
     partial = target.with_name(target.name + ".partial")
     shutil.copyfile(source, partial)
     os.replace(partial, target)
+
+
+def _forget_kept_models(paths: RunPaths, after: int) -> None:
+    for episode, kept in paths.kept_models():
+        if episode > after:
+            kept.unlink()
 
 
 def _latest_state(paths: RunPaths) -> tuple[Path, dict[str, Any]]:
@@ -307,9 +323,20 @@ def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: i
 def evaluate_model(config: Config, model: Path, episodes: int, seed: int) -> np.ndarray:
     """Per-arm returns ``[episodes, n_arms]`` of an exported ``.onnx`` model, run by
     onnxruntime on the environment of ``config``."""
+    return evaluate_models(config, [model], episodes, seed)[0]
+
+
+def evaluate_models(
+    config: Config, models: list[Path], episodes: int, seed: int
+) -> list[np.ndarray]:
+    """:func:`evaluate_model` of each model, on the same episodes (the same seeds) of one
+    environment (a build starts once)."""
     env = make_arms_env(config)
     try:
-        return evaluate(env, OnnxPolicy(model, env.obs_dim, env.act_dim), episodes, seed)
+        return [
+            evaluate(env, OnnxPolicy(model, env.obs_dim, env.act_dim), episodes, seed)
+            for model in models
+        ]
     finally:
         env.close()
 
