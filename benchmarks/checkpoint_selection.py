@@ -6,14 +6,19 @@ changing training at all: run vanilla, score its policy deterministically at the
 and deploy the best snapshot. This script measures that rival on a study's trials, paired by
 seed with three_points' final policy (issue 17).
 
-Two steps, since a run keeps only its last 3 checkpoints (their replay makes each about 280 MB):
+A run with ``checkpoint.keep_models`` keeps every checkpoint's model itself, and
+``reacher-select`` is this selection as a feature; this script applies the same functions
+(reacher_agent.selection) to a study's trials. The study's trials ran without keep_models, and a
+run keeps only its last 3 checkpoints (their replay makes each about 280 MB), so for them:
 
     # beside the sweep, while it runs: keep every checkpoint's Reacher.onnx (530 KiB) and the
-    # trial's config.yaml under SNAPSHOTS/<trial>/ (copies only; the trials are untouched)
+    # trial's config.yaml under SNAPSHOTS/<trial>/, laid out as keep_models keeps them
+    # (Reacher/Reacher-episode-000050.onnx); copies only, the trials are untouched
     python benchmarks/checkpoint_selection.py keep benchmarks/study/profiling-goal-speed-2 SNAPSHOTS
 
     # afterwards: score them and compare, for the trials the sweep has finished (trials scored
-    # into an earlier --json file whose snapshots are gone are taken from it)
+    # into an earlier --json file whose snapshots are gone are taken from it; a trial that ran
+    # with keep_models is read from its own folder when SNAPSHOTS has none of it)
     python benchmarks/checkpoint_selection.py score benchmarks/study/profiling-goal-speed-2 \\
         SNAPSHOTS --json benchmarks/study/profiling-goal-speed-2.selection-every50.json
 
@@ -43,8 +48,9 @@ import torch
 from reacher_agent.cli import EVAL_SEED
 from reacher_agent.config import build_config, read_yaml
 from reacher_agent.paths import RunPaths
+from reacher_agent.selection import saved_models, select
 from reacher_agent.study import paired
-from reacher_agent.train import evaluate_model
+from reacher_agent.train import evaluate_models
 
 MODEL = "Reacher.onnx"
 FINAL_SEED = EVAL_SEED  # reacher-eval's default, which the sweep's final_eval uses
@@ -55,43 +61,56 @@ def keep(study: Path, snapshots: Path, poll: float) -> None:
     """Copy each new checkpoint's model of every trial under ``study`` until interrupted."""
     while True:
         for trial in sorted(p for p in study.iterdir() if (p / "checkpoints").is_dir()):
-            out = snapshots / trial.name
-            (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-            if not (out / "config.yaml").exists() and (trial / "config.yaml").exists():
-                shutil.copy(trial / "config.yaml", out / "config.yaml")
+            out = RunPaths(snapshots / trial.name)
+            out.root.mkdir(parents=True, exist_ok=True)
+            if not out.config.exists() and (trial / "config.yaml").exists():
+                shutil.copy(trial / "config.yaml", out.config)
             for checkpoint in sorted((trial / "checkpoints").glob("episode-??????")):
-                target = out / "checkpoints" / checkpoint.name
+                target = out.kept_model(MODEL.removesuffix(".onnx"), int(checkpoint.name[8:]))
                 if (checkpoint / MODEL).is_file() and not target.exists():
-                    partial = target.with_suffix(".partial")  # whole or absent, as checkpoints
-                    partial.mkdir(exist_ok=True)
-                    shutil.copy(checkpoint / MODEL, partial / MODEL)
+                    target.parent.mkdir(exist_ok=True)
+                    partial = target.with_name(target.name + ".partial")  # whole or absent
+                    shutil.copy(checkpoint / MODEL, partial)
                     partial.rename(target)
         time.sleep(poll)
 
 
-def snapshot(snapshots: Path, trial: str, episode: int) -> Path:
-    path = snapshots / trial / "checkpoints" / f"episode-{episode:06d}" / MODEL
-    if not path.is_file():
-        raise SystemExit(f"{path} is missing: was `keep` running for the whole trial?")
-    return path
+def models_of(args: argparse.Namespace, trial: str) -> RunPaths:
+    """Where a trial's kept models are: its snapshots, or its own folder (keep_models)."""
+    snapshots = RunPaths(args.snapshots / trial)
+    return snapshots if snapshots.root.is_dir() else RunPaths(args.study / trial)
 
 
-def score(snapshots: Path, trial: str, episode: int, episodes: int, seed: int) -> float:
-    config = build_config(read_yaml(snapshots / trial / "config.yaml"))
-    model = snapshot(snapshots, trial, episode)
-    return float(evaluate_model(config, model, episodes, seed).mean())
+def scorer(run: RunPaths, episodes: int, seed: int):
+    config = build_config(read_yaml(run.config))
+    return lambda models: [float(m.mean()) for m in evaluate_models(config, models, episodes,
+                                                                    seed)]  # fmt: skip
 
 
-def select(args: argparse.Namespace, trial: str, budget: int) -> dict:
-    """The vanilla trial's snapshots scored at the rounds' episodes, and the best one deployed."""
-    episodes = list(range(args.every, budget + 1, args.every))
-    scores = [score(args.snapshots, trial, e, args.select_episodes, args.select_seed)
-              for e in episodes]  # fmt: skip
-    best = episodes[max(range(len(scores)), key=scores.__getitem__)]  # the first of equals
+def model_at(run: RunPaths, episode: int) -> Path:
+    found = dict(saved_models(run))
+    if episode not in found:
+        raise SystemExit(f"{run.root} has no model of episode {episode}: was `keep` running "
+                         "for the whole trial?")  # fmt: skip
+    return found[episode]
+
+
+def select_snapshot(args: argparse.Namespace, trial: str, budget: int) -> dict:
+    """The vanilla trial's snapshots scored at the rounds' episodes (reacher-select's
+    selection), and the best one deployed."""
+    run = models_of(args, trial)
+    expected = list(range(args.every, budget + 1, args.every))
+    saved = [s for s in saved_models(run, args.every) if s.episode <= budget]
+    if [s.episode for s in saved] != expected:
+        missing = sorted(set(expected) - {s.episode for s in saved})
+        raise SystemExit(f"{run.root} lacks the models of episodes {missing}: was `keep` "
+                         "running for the whole trial?")  # fmt: skip
+    chosen = select(saved, scorer(run, args.select_episodes, args.select_seed))
+    final = scorer(run, args.final_episodes, FINAL_SEED)([chosen.best.model])[0]
     return {
-        "selection": dict(zip(episodes, [round(s, 2) for s in scores], strict=True)),
-        "selected_episode": best,
-        "selected_final": score(args.snapshots, trial, best, args.final_episodes, FINAL_SEED),
+        "selection": {s.episode: round(score, 2) for s, score in chosen.scored},
+        "selected_episode": chosen.best.episode,
+        "selected_final": final,
     }
 
 
@@ -129,17 +148,18 @@ def main() -> None:
         run = RunPaths(folder)
         if not run.trial.exists():
             continue  # not finished (or not a trial)
-        if folder.name in earlier and not (args.snapshots / folder.name).exists():
+        if folder.name in earlier and not models_of(args, folder.name).kept_models():
             trials[folder.name] = earlier[folder.name]
             print(folder.name, f"from {args.json}", flush=True)
             continue
         info = json.loads(run.trial.read_text())
         budget = info["episodes_done"]
+        run = models_of(args, folder.name)
+        last = model_at(run, budget)
         row = {"point": info["point"], "final_eval": info.get("final_eval"),
-               "last_final": score(args.snapshots, folder.name, budget, args.final_episodes,
-                                   FINAL_SEED)}  # fmt: skip
+               "last_final": scorer(run, args.final_episodes, FINAL_SEED)([last])[0]}  # fmt: skip
         if info["point"].get("profiling.variant") == "vanilla":
-            row.update(select(args, folder.name, budget))
+            row.update(select_snapshot(args, folder.name, budget))
         trials[folder.name] = row
         print(folder.name, json.dumps({k: v for k, v in row.items() if k != "point"}), flush=True)
     by_seed: dict[str, dict[int, dict]] = {}
