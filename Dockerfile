@@ -3,6 +3,8 @@
 #   docker build -t reacher-agent .                                   # CPU torch
 #   docker build -t reacher-agent --build-arg WHEELHOUSE=wheelhouse .  # offline (see README)
 #   docker run --rm -v "$PWD/results:/results" reacher-agent --episodes 5
+#   docker run -d --restart on-failure -v "$PWD/results:/results" reacher-agent \
+#       --run-id job --resume auto        # the one command for a container that restarts
 #
 # BASE_IMAGE: any Debian-like image with Python 3.11 and its venv module.
 ARG BASE_IMAGE=python:3.11-slim-bookworm

@@ -107,6 +107,12 @@ def _env_overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
+def _resume_mode(value: str) -> str:
+    if value != "auto":
+        raise argparse.ArgumentTypeError(f"takes no value, or auto (not {value!r})")
+    return value
+
+
 def train_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="reacher-train",
@@ -128,7 +134,14 @@ def train_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, help="random seed (train.seed)")
     parser.add_argument("--device", help="auto, cpu, cuda or cuda:N (ddpg.device)")
     parser.add_argument(
-        "--resume", action="store_true", help="continue the run from its last checkpoint"
+        "--resume",
+        nargs="?",
+        const=True,
+        default=False,
+        type=_resume_mode,
+        metavar="auto",
+        help="continue the run from its last checkpoint; --resume auto: continue it if it has "
+        "one, else start it (over): the one command for a container that restarts",
     )
     parser.add_argument("--force", action="store_true", help="overwrite the run's previous results")
     parser.add_argument(
@@ -162,16 +175,23 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
 
 
 def resolve_train_config(args: argparse.Namespace) -> Config:
-    """The config a run uses: a resumed run starts from its saved ``config.yaml``."""
+    """The config a run uses: a run that continues from a checkpoint starts from its saved
+    ``config.yaml``; one that starts (over) from ``--config`` (without it, from a saved
+    ``config.yaml`` if there is one, which an earlier start of the same command wrote)."""
+    saved = None
     if args.resume:
+        from reacher_agent.checkpoint import list_checkpoints
         from reacher_agent.paths import RunPaths
 
-        saved = RunPaths.of(args.results_dir, args.run_id).config
-        base = read_yaml(saved) if saved.exists() else {}
+        run = RunPaths.of(args.results_dir, args.run_id)
+        continues = bool(list_checkpoints(run.checkpoints))
+        if run.config.exists() and (continues or args.config is None):
+            saved = run.config
+    if saved is not None:
+        base = read_yaml(saved)
         if args.config is not None:
-            print(
-                f"note: --resume uses {saved}; --config {args.config} is ignored", file=sys.stderr
-            )
+            print(f"note: --resume uses {saved}; --config {args.config} is ignored",
+                  file=sys.stderr)  # fmt: skip
     else:
         base = read_yaml(args.config) if args.config is not None else {}
     return build_config(apply_overrides(base, [*args.overrides, *_flag_overrides(args)]))

@@ -12,7 +12,7 @@ import os
 import shutil
 from enum import IntEnum
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -110,13 +110,28 @@ class Prepared(NamedTuple):
     lock: RunLock  # held until the process ends
 
 
-def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Prepared:
+Resume = bool | Literal["auto"]  # --resume: no, yes, or auto (continue if it can, else start)
+
+
+def holds_a_run(paths: RunPaths) -> bool:
+    """Whether the folder holds a run, however young: a run killed in its first second has
+    only its ``.lock``, one killed a second later its ``config.yaml`` too."""
+    return any(p.exists() for p in (paths.lock, paths.config, paths.metrics, paths.checkpoints))
+
+
+def prepare_run(results_dir: Path, run_id: str, resume: Resume, force: bool) -> Prepared:
     """The run's folder, held for this process and checked against ``--resume`` and
     ``--force``. A run folder without a checkpoint (stopped before its first) resumes by
-    starting over: nothing learned was saved."""
+    starting over: nothing learned was saved. ``resume="auto"`` (a restarted container's one
+    command) continues a run that has a checkpoint, starts over one that has none, and starts
+    a run that does not exist yet."""
     paths = RunPaths.of(results_dir, run_id)
-    if resume and not (paths.metrics.exists() or paths.checkpoints.exists()):
-        raise RunError(f"nothing to resume: {paths.root} holds no run. Start it without --resume.")
+    existed = holds_a_run(paths)
+    if resume is True and not existed:
+        raise RunError(
+            f"nothing to resume: {paths.root} holds no run. Start it without --resume "
+            "(--resume auto does either)."
+        )
     try:
         paths.root.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -128,22 +143,30 @@ def prepare_run(results_dir: Path, run_id: str, resume: bool, force: bool) -> Pr
     lock.acquire()  # before looking: two processes never both find the folder free
     has_data = paths.metrics.exists() or paths.checkpoints.exists()
     checkpointed = bool(ckpt.list_checkpoints(paths.checkpoints))
+    auto = "--resume auto: " if resume == "auto" else ""
     note = None
-    if resume and not checkpointed:
+    if resume and checkpointed:
+        note = f"{auto}{paths.root} has a checkpoint: continuing the run" if auto else None
+        resume = True
+    elif resume and existed:
         note = (
-            f"{paths.root} has no checkpoint yet (the run stopped before its first): "
+            f"{auto}{paths.root} has no checkpoint yet (the run stopped before its first): "
             "starting it over, as nothing it learned was saved"
         )
         _clear(paths)
         resume = False
-    elif has_data and not resume:
+    elif resume:  # auto, and no run there yet
+        note = f"{auto}{paths.root} held no run: starting it"
+        resume = False
+    elif has_data:
         if not force:
             lock.release()
             what = "Use --resume to continue it" if checkpointed else (
                 "It has no checkpoint yet: use --resume to start it over")  # fmt: skip
             raise RunError(
                 f"previous data from run {run_id!r} was found in {paths.root}. {what}, "
-                f"--force to overwrite it, or another --run-id."
+                f"--force to overwrite it, or another --run-id (--resume auto continues a run "
+                "or starts it, whichever it can)."
             )
         _clear(paths)
     return Prepared(paths, resume, note, lock)

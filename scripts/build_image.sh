@@ -52,7 +52,8 @@ echo "== built in $(( $(date +%s) - START )) s"
 
 echo "== image config: $("${PODMAN[@]}" image inspect --format \
   'entrypoint {{.Config.Entrypoint}} user {{.Config.User}} volumes {{.Config.Volumes}}' "$IMAGE")"
-echo "== training inside the image as uid 1000, stopped with SIGTERM during episode 2, resumed"
+echo "== training inside the image as uid 1000 with the one command of a container that"
+echo "   restarts (--resume auto): started, stopped with SIGTERM during episode 2, the same again"
 RESULTS=$(mktemp -d)
 chmod 777 "$RESULTS"
 CTR=$(buildah "${STORE[@]}" from "$IMAGE")
@@ -62,8 +63,9 @@ trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
 # wins) points there.
 RUN=(buildah "${STORE[@]}" run --isolation chroot --user 1000:1000
      --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" --)
-"${RUN[@]}" reacher-train --results-dir /mnt/results --run-id docker --episodes 3 \
-  --set train.torch_threads=2 &
+COMMAND=(reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume auto
+         --set train.torch_threads=2)
+"${RUN[@]}" "${COMMAND[@]}" &
 TRAINING=$!
 until grep -q '"event":"episode"' "$RESULTS/docker/metrics.jsonl" 2>/dev/null; do sleep 0.5; done
 sleep 2  # into episode 2, which learns
@@ -74,10 +76,11 @@ pkill -TERM -f "^/opt/venv/bin/python[0-9.]* /opt/venv/bin/reacher-train --resul
 set +e; wait "$TRAINING"; CODE=$?; set -e
 echo "== exit code $CODE after SIGTERM, in $(awk "BEGIN {print $(date +%s.%N) - $STOPPED}") s"
 ls "$RESULTS/docker/checkpoints"
-"${RUN[@]}" reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume \
-  --set train.torch_threads=2
+echo "== the same command again"
+"${RUN[@]}" "${COMMAND[@]}"
 ls -l "$RESULTS/docker"
 grep -c '"event":"episode"' "$RESULTS/docker/metrics.jsonl"
+grep '"event":"note"' "$RESULTS/docker/metrics.jsonl"
 
 echo "== one episode on a Unity build through mlagents-envs, headless, inside the image"
 # The stand-in build, installed inside the container (its launcher names the image's Python),

@@ -1,0 +1,143 @@
+"""--resume and --resume auto: the run folder's cases (reacher_agent.run.prepare_run), and the one
+command a restarting container runs, killed at random moments."""
+
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from test_cli import BIN, FAST, curve, records, train
+
+from reacher_agent.paths import RunPaths
+from reacher_agent.run import RunError, prepare_run
+
+
+def prepared(tmp_path, resume, force=False):
+    result = prepare_run(tmp_path, "r", resume, force)
+    result.lock.release()
+    return result
+
+
+def test_auto_starts_a_run_that_does_not_exist(tmp_path):
+    result = prepared(tmp_path, "auto")
+    assert result.resume is False
+    assert result.note == f"--resume auto: {tmp_path / 'r'} held no run: starting it"
+    assert (tmp_path / "r").is_dir()
+
+
+def test_auto_continues_a_run_with_a_checkpoint(tmp_path):
+    run = RunPaths.of(tmp_path, "r")
+    (run.checkpoints / "episode-000002").mkdir(parents=True)
+    run.metrics.write_text('{"event":"episode","episode":1}\n')
+    result = prepared(tmp_path, "auto")
+    assert result.resume is True and "has a checkpoint: continuing the run" in result.note
+    assert run.metrics.exists()  # nothing cleared
+    plain = prepared(tmp_path, True)
+    assert plain.resume is True and plain.note is None  # plain --resume as before
+
+
+@pytest.mark.parametrize("resume", [True, "auto"], ids=["resume", "auto"])
+@pytest.mark.parametrize("left", ["lock", "config", "metrics"])
+def test_a_run_without_a_checkpoint_is_started_over(tmp_path, resume, left):
+    # killed in its first second (.lock only), a second later (config.yaml), or before its
+    # first checkpoint (metrics.jsonl)
+    run = RunPaths.of(tmp_path, "r")
+    run.root.mkdir()
+    {"lock": run.lock, "config": run.config, "metrics": run.metrics}[left].write_text("x\n")
+    result = prepared(tmp_path, resume)
+    assert result.resume is False
+    assert "has no checkpoint yet" in result.note and "starting it over" in result.note
+    assert result.note.startswith("--resume auto: ") == (resume == "auto")
+    assert not run.config.exists() and not run.metrics.exists()
+
+
+def test_plain_resume_still_refuses_a_folder_that_holds_no_run(tmp_path):
+    (tmp_path / "r").mkdir()  # an empty folder is no run
+    with pytest.raises(RunError, match="nothing to resume.*--resume auto does either"):
+        prepare_run(tmp_path, "r", True, False)
+    with pytest.raises(RunError, match="nothing to resume"):
+        prepare_run(tmp_path, "absent", True, False)
+
+
+def test_auto_still_refuses_a_folder_held_by_a_live_process(tmp_path):
+    held = prepare_run(tmp_path, "r", "auto", False)
+    try:
+        code = (
+            "import sys\nfrom reacher_agent.run import prepare_run\n"
+            f"prepare_run({str(tmp_path)!r}, 'r', 'auto', False)\n"
+        )
+        other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert other.returncode != 0 and "is in use by process" in other.stderr
+    finally:
+        held.lock.release()
+
+
+def test_an_existing_run_without_resume_names_resume_auto(tmp_path):
+    run = RunPaths.of(tmp_path, "r")
+    run.root.mkdir()
+    run.metrics.write_text("x\n")
+    with pytest.raises(RunError, match="--resume auto continues a run or starts it"):
+        prepare_run(tmp_path, "r", False, False)
+
+
+def test_resume_takes_auto_or_nothing(tmp_path):
+    result = train(tmp_path, "--resume", "sometimes", check=False)
+    assert result.returncode == 2
+    assert "--resume: takes no value, or auto (not 'sometimes')" in result.stderr
+
+
+def test_the_same_command_starts_continues_and_restarts_a_run(tmp_path):
+    config = tmp_path / "mine.yaml"
+    config.write_text("train:\n  seed: 4\n")
+    command = ["--run-id", "c", "--config", str(config), "--resume", "auto", "--rerun", "off"]
+    first = train(tmp_path, *command, "--episodes", "1")
+    assert "held no run: starting it" in first.stderr
+    run = tmp_path / "c"
+    assert "seed: 4" in (run / "config.yaml").read_text()  # the command's --config
+    again = train(tmp_path, *command, "--episodes", "2")
+    assert "has a checkpoint: continuing the run" in again.stderr
+    assert [r["episode"] for r in records(run)] == [1, 2]
+    notes = [n["message"] for n in records(run, "note")]
+    assert "held no run: starting it" in notes[0]
+    assert "continuing the run" in notes[1] and notes[2].startswith("resumed from")
+    # killed in its first second: only the lock is left; the same command starts it over
+    for entry in run.iterdir():
+        if entry.name != ".lock":
+            subprocess.run(["rm", "-r", str(entry)], check=True)
+    over = train(tmp_path, *command, "--episodes", "1")
+    assert "no checkpoint yet" in over.stderr and "starting it over" in over.stderr
+    assert "seed: 4" in (run / "config.yaml").read_text()
+    assert [r["episode"] for r in records(run)] == [1]
+
+
+def test_kill_9_at_random_moments_then_the_same_command_gives_the_uninterrupted_curve(tmp_path):
+    common = [*FAST, "--seed", "6", "--episodes", "6", "--set", "checkpoint.every_episodes=2",
+              "--rerun", "off"]  # fmt: skip
+    started = time.monotonic()
+    train(tmp_path, "--run-id", "straight", *common)
+    whole = time.monotonic() - started  # start-up included
+    command = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
+               *common, "--resume", "auto"]  # fmt: skip
+    moments = random.Random(27)
+    kills, done = 0, None
+    while done is None:
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        if kills < 6:
+            # from before the folder exists to late in the run (a resumed attempt has less to
+            # do, so it may finish first: then the run is done)
+            deadline = time.monotonic() + moments.uniform(0.0, 0.7 * whole)
+            while proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.01)
+        if proc.poll() is None and kills < 6:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+            kills += 1
+            continue
+        _, stderr = proc.communicate(timeout=300)
+        assert proc.returncode == 0, stderr.decode()
+        done = proc.returncode
+    assert kills >= 1  # the first attempt, from nothing, cannot end before its moment
+    assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
+    assert [r["episode"] for r in records(tmp_path / "killed")] == list(range(1, 7))
