@@ -506,7 +506,22 @@ def summarize_parser() -> argparse.ArgumentParser:
         prog="reacher-sweep summarize",
         description="The paper's table (and a long run's figures) from a sweep's results.",
     )
-    parser.add_argument("results", type=Path, metavar="RESULTS_DIR", help="results/<sweep name>")
+    parser.add_argument(
+        "results",
+        type=Path,
+        nargs="+",
+        metavar="RESULTS_DIR",
+        help="results/<sweep name>; several: one table of their trials (a study's settings run "
+        "as sweeps of their own), paired by seed",
+    )
+    parser.add_argument(
+        "--against",
+        action="append",
+        default=[],
+        metavar="GROUP",
+        help="also compare every group with this one, paired by seed, as with vanilla "
+        "(e.g. 'variant=three_points'; repeatable)",
+    )
     parser.add_argument("--episodes", type=int, help="read only the first N episodes of each")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write the curves' plot")
     parser.add_argument("--title", default=None, help="the plot's title")
@@ -548,14 +563,15 @@ def summarize_main(argv: Sequence[str]) -> int:
         unfinished_trials,
     )
 
-    if not args.results.is_dir():
-        return _fail(f"{args.results} is not a folder", EXIT_USAGE)
+    for folder in args.results:
+        if not folder.is_dir():
+            return _fail(f"{folder} is not a folder", EXIT_USAGE)
     try:
-        table = summarize(args.results, args.episodes)
+        table = summarize(args.results, args.episodes, args.against)
     except (ValueError, ConfigError) as error:
         return _fail(str(error), EXIT_USAGE)
     print(format_table(table))
-    left_out = unfinished_trials(args.results)
+    left_out = [name for folder in args.results for name in unfinished_trials(folder)]
     if left_out:
         print(f"left out, not finished yet: {', '.join(left_out)}")
     if args.per_seed:
@@ -563,7 +579,8 @@ def summarize_main(argv: Sequence[str]) -> int:
     if args.rounds:
         print(format_rounds(table))
     if args.plot:
-        plot(table, args.plot, args.title or f"{args.results.name}: mean +- std over seeds")
+        names = " + ".join(folder.name for folder in args.results)
+        plot(table, args.plot, args.title or f"{names}: mean +- std over seeds")
         print(f"plot: {args.plot}")
     if args.json:
         plain = {

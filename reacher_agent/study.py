@@ -180,10 +180,13 @@ def paired(differences: Sequence[float], seed: int = 0) -> dict[str, Any]:
 
 
 def summarize_groups(
-    groups: Mapping[str, Sequence[RunRecord]], baseline: str | None = None
+    groups: Mapping[str, Sequence[RunRecord]],
+    baseline: str | None = None,
+    against: Sequence[str] = (),
 ) -> dict[str, dict[str, Any]]:
     """One row per group of runs (see the module docstring); comparisons are against the
-    group named ``baseline``, paired by seed."""
+    group named ``baseline`` (``vs_baseline``) and each group named in ``against``
+    (``vs_others``), paired by seed."""
     table: dict[str, dict[str, Any]] = {}
     base = groups.get(baseline) if baseline else None
     episodes = min(len(r.scores) for rs in groups.values() for r in rs)
@@ -220,6 +223,8 @@ def summarize_groups(
         }
         if base is not None and label != baseline:
             row["vs_baseline"] = compare(runs, base)
+        row["vs_others"] = {other: compare(runs, groups[other]) for other in against
+                            if other != label}  # fmt: skip
         table[label] = row
     return table
 
@@ -236,7 +241,8 @@ def _round(value: float | None) -> float | None:
 
 def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, dict[str, Any]]:
     """Paired differences (run minus baseline, the same seed) of the final return, the worst
-    drop after reaching the solved score, and the final policy's return."""
+    drop after reaching the solved score and the episodes below it, and the final policy's
+    return."""
     by_seed = {r.seed: r for r in base}
     pairs = [(r, by_seed[r.seed]) for r in runs if r.seed in by_seed]
 
@@ -246,11 +252,15 @@ def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, d
     def drop(r: RunRecord) -> float | None:
         return after_reaching(r.scores, r.config.train.solved_score)["worst_drop"]
 
+    def below(r: RunRecord) -> float | None:
+        return after_reaching(r.scores, r.config.train.solved_score)["episodes_below"]
+
     def difference(metric, a: RunRecord, b: RunRecord) -> float | None:
         x, y = metric(a), metric(b)
         return None if x is None or y is None else x - y
 
-    metrics = {"final": final, "worst_drop": drop, "final_eval": lambda r: r.final_eval}
+    metrics = {"final": final, "worst_drop": drop, "episodes_below": below,
+               "final_eval": lambda r: r.final_eval}  # fmt: skip
     return {name: paired([difference(m, a, b) for a, b in pairs]) for name, m in metrics.items()}
 
 
@@ -283,21 +293,32 @@ def unfinished_trials(results: Path) -> list[str]:
     return [d.name for d in _run_folders(results) if d not in finished]
 
 
-def summarize(results: Path, episodes: int | None = None) -> dict[str, dict[str, Any]]:
-    """The table of a sweep's results folder: its trials grouped by every grid value but the
-    seed; the baseline is the vanilla group with the same other values."""
-    runs = [load_run(d, episodes) for d in finished_runs(results)]
+def summarize(
+    results: Path | Sequence[Path], episodes: int | None = None, against: Sequence[str] = ()
+) -> dict[str, dict[str, Any]]:
+    """The table of a sweep's results folder, or of several (a study's settings run as sweeps
+    of their own): the trials grouped by every grid value but the seed; the baseline is the
+    vanilla group with the same other values; ``against`` names more groups to compare with."""
+    folders = [Path(results)] if isinstance(results, str | Path) else [Path(r) for r in results]
+    runs = [load_run(d, episodes) for folder in folders for d in finished_runs(folder)]
     if not runs:
-        raise ValueError(f"{results} holds no runs")
+        raise ValueError(f"{', '.join(map(str, folders))} holds no runs")
     groups: dict[str, list[RunRecord]] = {}
     for run in runs:
-        groups.setdefault(group_label(run.point), []).append(run)
+        group = groups.setdefault(group_label(run.point), [])
+        if any(r.seed == run.seed for r in group):
+            raise ValueError(f"two runs of {group_label(run.point)} have seed {run.seed}: "
+                             "summarize folders of different settings")  # fmt: skip
+        group.append(run)
+    unknown = [label for label in against if label not in groups]
+    if unknown:
+        raise ValueError(f"no group {unknown[0]!r} to compare with; the groups: {list(groups)}")
     baseline = next(
         (label for label, rs in groups.items() if rs[0].point.get(VARIANT_KEY) == "vanilla"), None
     )
     if baseline is not None:  # the baseline's row first
         groups = {baseline: groups[baseline], **groups}
-    return summarize_groups(groups, baseline)
+    return summarize_groups(groups, baseline, against)
 
 
 def _fmt(values: Sequence[Any], digits: int = 1) -> str:
@@ -327,18 +348,22 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             f"{_fmt([row['margin_mean']], 2)[1:-1]}, max {_fmt([row['margin_max']], 2)[1:-1]}), "
             f"ties kept old {row['ties_to_old']}; overhead {row['overhead_pct']:.2f}%"
         )
-        for metric, p in row.get("vs_baseline", {}).items():
-            if p["mean"] is None:
-                continue
-            ci = "-" if p["ci"] is None else f"[{p['ci'][0]:+.2f}, {p['ci'][1]:+.2f}]"
-            ci_t = "-" if p["ci_t"] is None else f"[{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
-            p_t = "-" if p["p_t"] is None else f"{p['p_t']:.3f}"
-            mde = "-" if p["mde"] is None else f"{p['mde']:.2f}"
-            lines.append(
-                f"    vs baseline, {metric}: {p['mean']:+.2f} over {p['n']} paired seeds, 95% "
-                f"CI bootstrap {ci}, t {ci_t} (p {p_t}), smallest detectable {mde}"
-            )
+        comparisons = {"baseline": row.get("vs_baseline", {}), **row["vs_others"]}
+        for against, metrics in comparisons.items():
+            for metric, p in metrics.items():
+                if p["mean"] is None:
+                    continue
+                lines.append(f"    vs {against}, {metric}: {_fmt_paired(p)}")
     return "\n".join(lines)
+
+
+def _fmt_paired(p: Mapping[str, Any]) -> str:
+    ci = "-" if p["ci"] is None else f"[{p['ci'][0]:+.2f}, {p['ci'][1]:+.2f}]"
+    ci_t = "-" if p["ci_t"] is None else f"[{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
+    p_t = "-" if p["p_t"] is None else f"{p['p_t']:.3f}"
+    mde = "-" if p["mde"] is None else f"{p['mde']:.2f}"
+    return (f"{p['mean']:+.2f} over {p['n']} paired seeds, 95% CI bootstrap {ci}, t {ci_t} "
+            f"(p {p_t}), smallest detectable {mde}")  # fmt: skip
 
 
 def format_seeds(table: Mapping[str, Mapping[str, Any]]) -> str:

@@ -149,3 +149,36 @@ def test_a_folder_of_plain_runs_is_summarized_whole(tmp_path):
     table = summarize(tmp_path)
     assert table["all"]["seeds"] == [0, 1] and table["all"]["episodes"] == 20
     assert unfinished_trials(tmp_path) == []
+
+
+def test_settings_run_as_sweeps_of_their_own_are_one_table_compared_by_seed(tmp_path):
+    # the study's folder (vanilla, three_points), and a setting's own sweep with fewer seeds
+    study, own = tmp_path / "study", tmp_path / "own"
+    for seed in range(3):
+        write_run(study, f"v{seed}", "vanilla", seed, [30.0] * 20)
+        write_run(study, f"t{seed}", "three_points", seed, [31.0] * 20)
+    for seed in range(2):
+        write_run(own, f"s{seed}", "three_points", seed, [30.0] * 10 + [25.0 + seed] * 10)
+        info = json.loads((own / f"s{seed}" / "trial.json").read_text())
+        info["point"] = {"profiling.scope": "actor_critic", "train.seed": seed}
+        (own / f"s{seed}" / "trial.json").write_text(json.dumps(info))
+    table = summarize([study, own], against=["variant=three_points"])
+    assert list(table) == ["variant=vanilla", "variant=three_points", "scope=actor_critic"]
+    row = table["scope=actor_critic"]
+    assert row["seeds"] == [0, 1]
+    assert row["vs_baseline"]["final"]["mean"] == pytest.approx(-4.5)  # 25.5 - 30, 2 pairs
+    assert row["vs_baseline"]["final"]["n"] == 2
+    assert row["vs_others"]["variant=three_points"]["final"]["mean"] == pytest.approx(-5.5)
+    # below 30 after reaching it: 10 episodes for each seed, none for the others
+    assert row["vs_others"]["variant=three_points"]["episodes_below"]["mean"] == 10
+    assert table["variant=three_points"]["vs_others"] == {}  # not against itself
+    command = [str(BIN / "reacher-sweep"), "summarize", str(study), str(own), "--against",
+               "variant=three_points"]  # fmt: skip
+    out = subprocess.run(command, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "    vs variant=three_points, final: -5.50 over 2 paired seeds" in out.stdout
+    assert "    vs baseline, episodes_below: +10.00 over 2 paired seeds" in out.stdout
+    with pytest.raises(ValueError, match="no group 'variant=lookback' to compare with"):
+        summarize([study, own], against=["variant=lookback"])
+    with pytest.raises(ValueError, match=r"two runs of variant=\w+ have seed 0"):
+        summarize([study, study])
