@@ -15,7 +15,6 @@ from __future__ import annotations
 import io
 import os
 import pickle
-import re
 import shutil
 import zipfile
 from collections.abc import Callable
@@ -26,30 +25,16 @@ import torch
 
 from reacher_agent import stopping
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.paths import RunPaths
+from reacher_agent.paths import RunPaths, checkpoint_name, list_checkpoints
 
 FORMAT = "reacher-agent-checkpoint"
 VERSION = 2  # 2: one state dict per component; 1 (read and upgraded): one flat dict
 STATE_FILE = "state.pt"
 REPLAY_FILE = "replay.npz"
-_NAME = re.compile(r"^episode-(\d{6,})$")
 
 
 class CheckpointError(RuntimeError):
     """A checkpoint that cannot be used; the message says which file and what to do."""
-
-
-def checkpoint_name(episode: int) -> str:
-    return f"episode-{episode:06d}"
-
-
-def list_checkpoints(directory: Path) -> list[Path]:
-    """Complete checkpoints in ``directory``, oldest first."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        return []
-    found = [p for p in directory.iterdir() if p.is_dir() and _NAME.match(p.name)]
-    return sorted(found, key=lambda p: int(_NAME.match(p.name).group(1)))
 
 
 def save_checkpoint(

@@ -30,17 +30,18 @@ import os
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any, NamedTuple, NoReturn
+from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
 
 import numpy as np
-import onnx
 import torch
-from onnx import external_data_helper
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner
 from reacher_agent.ddpg.networks import Actor, ObsNormalizer
+
+if TYPE_CHECKING:
+    import onnx
 
 MODEL_EXPORT_VERSION = 3.0  # ML-Agents' MLAgents2_0 layout; its loaders accept 2 and 3
 OPSET = 9
@@ -145,6 +146,11 @@ def _shape(value_info: onnx.ValueInfoProto) -> list[int | str]:
 def check_model(path: Path | str) -> ModelInfo:
     """The model's sizes, or an :class:`ExportError` naming the first part of the contract
     (module docstring) it breaks."""
+    # onnx loads here, at the first checkpoint, not at the start of every command (its
+    # ml_dtypes extension alone takes seconds to import on some CPUs)
+    import onnx
+    from onnx import external_data_helper
+
     try:
         model = onnx.load(str(path), load_external_data=False)
         onnx.checker.check_model(model)

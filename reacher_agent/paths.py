@@ -21,6 +21,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+_CHECKPOINT = re.compile(r"^episode-(\d{6,})$")
 _KEPT = re.compile(r"^(?P<behavior>.+)-episode-(?P<episode>\d{6,})\.onnx$")
 
 
@@ -115,3 +116,17 @@ class RunPaths:
 def model_file_name(behavior_name: str) -> str:
     """``Reacher?team=0`` -> ``Reacher.onnx``."""
     return behavior_name.split("?", 1)[0] + ".onnx"
+
+
+def checkpoint_name(episode: int) -> str:
+    """A checkpoint's folder name: ``episode-000050``."""
+    return f"episode-{episode:06d}"
+
+
+def list_checkpoints(directory: Path) -> list[Path]:
+    """Complete checkpoints in ``directory`` (a run's ``checkpoints/``), oldest first."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    found = [p for p in directory.iterdir() if p.is_dir() and _CHECKPOINT.match(p.name)]
+    return sorted(found, key=lambda p: int(_CHECKPOINT.match(p.name).group(1)))

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-from reacher_agent.paths import RunPaths
+from reacher_agent.paths import RunPaths, list_checkpoints
 
 SELECT_SEED = 777  # the environment seeds of selection's episodes: SELECT_SEED + episode
 SELECT_EPISODES = 5  # episodes of all the arms per model
@@ -46,8 +46,6 @@ class Selection(NamedTuple):
 def saved_models(run: RunPaths, every: int | None = None) -> list[Saved]:
     """The run's kept models and its checkpoints' (one per episode, the kept one first),
     oldest first; with ``every``, only those of episodes that are multiples of it."""
-    from reacher_agent.checkpoint import list_checkpoints  # loads torch: not for --help
-
     found = dict(run.kept_models())
     for checkpoint in list_checkpoints(run.checkpoints):
         episode = int(checkpoint.name.rsplit("-", 1)[1])

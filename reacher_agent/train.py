@@ -39,11 +39,10 @@ from reacher_agent.run import RunError, Stream, rng
 from reacher_agent.threads import ThreadGovernor
 from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
 from unity_env import make_env
-from unity_env.arms import ArmsEnv
+from unity_env.arms import ArmsEnv, UnityBuildError
 from unity_env.geometry import goal_radius
 from unity_env.multi import InSubprocess, MultiArmsEnv
 from unity_env.spec import BEHAVIOR_NAME
-from unity_env.unity import UnityBuildError
 
 
 def resolve_device(name: str) -> torch.device:

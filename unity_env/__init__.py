@@ -10,15 +10,33 @@ face (:class:`unity_env.arms.ArmsEnv`) that learners use in their hot loop.
 
 from __future__ import annotations
 
-from typing import Any
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from unity_env import mlagents_protobuf
-from unity_env.arms import ArmsEnv, ArmStep, EnvironmentCrashed
-from unity_env.parallel import ArmsParallelEnv
-from unity_env.spec import EnvParams
+
+if TYPE_CHECKING:
+    from unity_env.parallel import ArmsParallelEnv
 
 # mlagents-envs 0.28's protobuf modules on a current protobuf, for whoever imports them later
 mlagents_protobuf.install()
+
+# The package's faces, imported when first used: unity_env.spec (the build's parameters, which
+# the configuration validates) must not load numpy, PettingZoo and Gymnasium for a --help.
+_FACES = {
+    "ArmsEnv": "unity_env.arms",
+    "ArmStep": "unity_env.arms",
+    "EnvironmentCrashed": "unity_env.arms",
+    "ArmsParallelEnv": "unity_env.parallel",
+    "EnvParams": "unity_env.spec",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _FACES:
+        return getattr(importlib.import_module(_FACES[name]), name)
+    raise AttributeError(f"module 'unity_env' has no attribute {name!r}")
+
 
 ENV_KINDS = ("standin", "unity")
 
@@ -35,6 +53,8 @@ def make_env(kind: str = "standin", **kwargs: Any) -> ArmsParallelEnv:
             ``time_scale``, ``env_params``, ``timeout_wait``, ...; see
             :class:`unity_env.unity.UnityReacher`.
     """
+    from unity_env.parallel import ArmsParallelEnv
+
     if kind == "standin":
         from unity_env.standin import StandinReacher
 

@@ -22,6 +22,11 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 
+class UnityBuildError(RuntimeError):
+    """The build cannot be started or talked to; the message says what to do. (Here, not in
+    unity_env.unity, so that catching it does not load mlagents-envs.)"""
+
+
 class EnvironmentCrashed(RuntimeError):
     """The environment died mid-episode; ``restart()`` brings it back (the episode is lost)."""
 

@@ -28,17 +28,13 @@ from mlagents_envs.side_channel.environment_parameters_channel import (
     EnvironmentParametersChannel,
 )
 
-from unity_env.arms import ArmStep, EnvironmentCrashed, check_actions
+from unity_env.arms import ArmStep, EnvironmentCrashed, UnityBuildError, check_actions
 from unity_env.mlagents_client import LOOPBACK, ReacherUnityEnvironment
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
 CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
 PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
 MOVES = 20  # worker ids a restart tries after its own
-
-
-class UnityBuildError(RuntimeError):
-    """The build cannot be started or talked to; the message says what to do."""
 
 
 class PortTaken(UnityBuildError):

@@ -1,0 +1,117 @@
+"""Command lines: ``reacher-train``, ``-eval``, ``-select``, ``-export`` and ``-sweep``, a module
+each (``reacher_agent.cli.train``, ...). They parse arguments, build a config and call into the
+package; they build nothing else. What they share is here.
+
+Flags follow ``mlagents-learn``. A flag that is not given leaves the configuration's value alone
+(the defaults live in the configuration, not in the parser). Nothing here, nor in a command's
+parser, imports torch, onnx, ray, rerun or mujoco: ``--help`` and a configuration error answer
+at once, and each command imports what it runs only once its arguments are good.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+from reacher_agent.config import ConfigError
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a stopped run: 128 + the signal (stopping)
+EVAL_SEED = 12345  # reacher-eval's environment seed, unless --seed says otherwise
+
+
+def fail(message: str, code: int) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return code
+
+
+def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+    """The environment flags reacher-train and reacher-eval share (``env`` config section)."""
+    group = parser.add_argument_group("environment (default: the MuJoCo stand-in)")
+    group.add_argument(
+        "--unity-binary",
+        metavar="PATH",
+        help="train on this Unity build (env.kind=unity, env.unity.binary)",
+    )
+    group.add_argument(
+        "--base-port",
+        type=int,
+        help="the build connects to base-port + worker-id (env.unity.base_port, default 5005)",
+    )
+    group.add_argument("--worker-id", type=int, help="env.unity.worker_id (default 0)")
+    group.add_argument(
+        "--num-envs",
+        type=int,
+        help="environments (builds, at worker ids worker-id .. worker-id + N - 1) stepped "
+        "together for one learner, as mlagents-learn --num-envs (env.num_envs, default 1)",
+    )
+    group.add_argument(
+        "--unity-bind",
+        metavar="ADDRESS",
+        help="the address to listen on for the build (env.unity.bind, default localhost); "
+        "another one lets anyone who reaches the port pose as the build",
+    )
+    group.add_argument("--time-scale", type=float, help="Unity time scale (default 20)")
+    graphics = group.add_mutually_exclusive_group()
+    graphics.add_argument(
+        "--no-graphics",
+        dest="no_graphics",
+        action="store_const",
+        const=True,
+        help="run the build headless, -nographics -batchmode (the default)",
+    )
+    graphics.add_argument(
+        "--graphics",
+        dest="no_graphics",
+        action="store_const",
+        const=False,
+        help="let the build render",
+    )
+    group.add_argument(
+        "--timeout-wait", type=int, help="seconds for the build to connect or answer (default 60)"
+    )
+    group.add_argument(
+        "--env-param",
+        dest="env_params",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an environment parameter, e.g. goal_speed=2 (repeatable)",
+    )
+
+
+def given(flags: dict[str, object]) -> list[str]:
+    """``--set``-style overrides for the flags the user gave (None: left out)."""
+    return [f"{key}={value}" for key, value in flags.items() if value is not None]
+
+
+def env_overrides(args: argparse.Namespace) -> list[str]:
+    flags = {
+        "env.unity.binary": args.unity_binary,
+        "env.unity.base_port": args.base_port,
+        "env.unity.worker_id": args.worker_id,
+        "env.num_envs": args.num_envs,
+        "env.unity.bind": args.unity_bind,
+        "env.unity.time_scale": args.time_scale,
+        "env.unity.no_graphics": args.no_graphics,
+        "env.unity.timeout_wait": args.timeout_wait,
+    }
+    overrides = given(flags)
+    if args.unity_binary is not None:
+        overrides.append("env.kind=unity")
+    for item in args.env_params:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--env-param expects KEY=VALUE, got {item!r}")
+        overrides.append(f"env.params.{key}={value}")
+    return overrides
+
+
+def run_entry(main: Callable[[], int]) -> None:
+    """A console script: run ``main``, let a stop signal's handler finish, exit with the code."""
+    from reacher_agent import stopping
+
+    code = main()
+    if stopping.installed() is not None:
+        stopping.installed().exiting()
+    sys.exit(code)

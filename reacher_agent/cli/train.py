@@ -1,0 +1,173 @@
+"""``reacher-train``: a run on the stand-in or a build, started, continued or restarted."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from reacher_agent.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_env_arguments,
+    env_overrides,
+    fail,
+    given,
+    run_entry,
+)
+from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
+
+
+def _resume_mode(value: str) -> str:
+    if value != "auto":
+        raise argparse.ArgumentTypeError(f"takes no value, or auto (not {value!r})")
+    return value
+
+
+def train_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="reacher-train",
+        description="Train decentralized multi-arm DDPG/TD3 on the Reacher (stand-in by default).",
+    )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        help="YAML config (default: built-in defaults, the same as configs/reacher.yaml)",
+    )
+    parser.add_argument("--run-id", default="reacher", help="name of the run (default: reacher)")
+    parser.add_argument(
+        "--results-dir",
+        type=Path,
+        default=Path("results"),
+        help="where runs are kept (default: results)",
+    )
+    parser.add_argument("--episodes", type=int, help="episode budget (train.episodes)")
+    parser.add_argument("--seed", type=int, help="random seed (train.seed)")
+    parser.add_argument("--device", help="auto, cpu, cuda or cuda:N (ddpg.device)")
+    parser.add_argument(
+        "--resume",
+        nargs="?",
+        const=True,
+        default=False,
+        type=_resume_mode,
+        metavar="auto",
+        help="continue the run from its last checkpoint; --resume auto: continue it if it has "
+        "one, else start it (over): the one command for a container that restarts",
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite the run's previous results")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="set any config value (repeatable)",
+    )
+    parser.add_argument(
+        "--rerun",
+        choices=["save", "spawn", "connect", "serve", "off"],
+        help="where the Rerun recording goes (rerun.mode, default save: "
+        "results/<run-id>/<run-id>.rrd)",
+    )
+    parser.add_argument("--rerun-url", help="the viewer --rerun connect streams to (rerun.url)")
+    add_env_arguments(parser)
+    return parser
+
+
+def _flag_overrides(args: argparse.Namespace) -> list[str]:
+    flags = {
+        "train.episodes": args.episodes,
+        "train.seed": args.seed,
+        "ddpg.device": args.device,
+        "rerun.mode": args.rerun,
+        "rerun.url": args.rerun_url,
+    }
+    return given(flags) + env_overrides(args)
+
+
+def resolve_train_config(args: argparse.Namespace) -> Config:
+    """The config a run uses: a run that continues from a checkpoint starts from its saved
+    ``config.yaml``; one that starts (over) from ``--config`` (without it, from a saved
+    ``config.yaml`` if there is one, which an earlier start of the same command wrote)."""
+    saved = None
+    if args.resume:
+        from reacher_agent.paths import RunPaths, list_checkpoints
+
+        run = RunPaths.of(args.results_dir, args.run_id)
+        continues = bool(list_checkpoints(run.checkpoints))
+        if run.config.exists() and (continues or args.config is None):
+            saved = run.config
+    if saved is not None:
+        base = read_yaml(saved)
+        if args.config is not None:
+            print(f"note: --resume uses {saved}; --config {args.config} is ignored",
+                  file=sys.stderr)  # fmt: skip
+    else:
+        base = read_yaml(args.config) if args.config is not None else {}
+    return build_config(apply_overrides(base, [*args.overrides, *_flag_overrides(args)]))
+
+
+def train_main(argv: Sequence[str] | None = None) -> int:
+    args = train_parser().parse_args(argv)
+    from reacher_agent import stopping
+
+    stop = stopping.install()  # SIGTERM and SIGHUP do what Ctrl-C does
+    try:
+        config = resolve_train_config(args)
+    except ConfigError as error:
+        return fail(str(error), EXIT_USAGE)
+    # torch loads here, not for --help or a configuration error
+    from reacher_agent.checkpoint import CheckpointError
+    from reacher_agent.run import RunError, prepare_run
+    from reacher_agent.train import train
+    from unity_env.arms import EnvironmentCrashed, UnityBuildError
+
+    try:
+        prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
+        paths = prepared.paths
+    except RunError as error:
+        return fail(str(error), EXIT_USAGE)
+    print(f"run {args.run_id!r}: results in {paths.root}", file=sys.stderr)
+    try:
+        summary = train(config, paths, resume=prepared.resume, note=prepared.note)
+    except KeyboardInterrupt:  # before training began or after it ended: nothing to save
+        print(f"{stop.name}: stopped; continue with --resume", file=sys.stderr)
+        return stop.exit_code
+    except (CheckpointError, EnvironmentCrashed) as error:
+        return fail(str(error), EXIT_FAILED)
+    except (RunError, UnityBuildError) as error:
+        return fail(str(error), EXIT_USAGE)
+    except OSError as error:  # metrics.jsonl, the recording: a full disk, a lost folder
+        return fail(f"{error}; {_last_good(paths)}", EXIT_FAILED)
+    solved = (
+        f"solved at episode {summary.solved_episode}"
+        if summary.solved_episode is not None
+        else "not solved"
+    )
+    recording = (
+        f", {paths.rerun.name} (open with: rerun {paths.rerun})" if (paths.rerun.exists()) else ""
+    )
+    models = "".join(
+        f", {m.name} (the policy, for Unity)" for m in sorted(paths.root.glob("*.onnx"))
+    )
+    print(
+        f"{summary.episodes} episodes, {solved}. Results in {paths.root}: config.yaml, "
+        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){models}{recording}",
+        file=sys.stderr,
+    )
+    return stop.exit_code if summary.interrupted else EXIT_OK
+
+
+def _last_good(paths) -> str:
+    from reacher_agent.checkpoint import list_checkpoints
+
+    found = list_checkpoints(paths.checkpoints)
+    if not found:
+        return "no checkpoint was written: fix it and start the run again"
+    return f"the last good checkpoint is {found[-1]}: fix it, then continue with --resume"
+
+
+def entry() -> None:
+    run_entry(train_main)
