@@ -85,3 +85,6 @@ rerun:                   # the Rerun dashboard (every mode but off keeps results
   frames_every: 4        # decisions between 3D frames, in one episode per profiling round
   keep_viewer: false     # serve: leave the web viewer running after the run
   recording_id: null     # null: a new id per run (a resumed run keeps its own)
+
+tensorboard:             # summaries in results/<run-id>/Reacher/ (tensorboard --logdir results)
+  enabled: true

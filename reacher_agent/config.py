@@ -185,6 +185,12 @@ class ProfilingConfig(_Section):
 Port = Annotated[int, Field(ge=1, le=65535)]
 
 
+class TensorBoardConfig(_Section):
+    """TensorBoard summaries in ``results/<run-id>/Reacher/``, as mlagents-learn writes them."""
+
+    enabled: bool = True
+
+
 class RerunConfig(_Section):
     """The Rerun dashboard: where the recording goes (every mode but off keeps the .rrd)."""
 
@@ -210,6 +216,7 @@ class Config(_Section):
     checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
     profiling: ProfilingConfig = Field(default_factory=ProfilingConfig)
     rerun: RerunConfig = Field(default_factory=RerunConfig)
+    tensorboard: TensorBoardConfig = Field(default_factory=TensorBoardConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")

@@ -7,8 +7,10 @@ layout::
         <run-id>.rrd           the Rerun recording
         Reacher.onnx           the policy as an ML-Agents model (named after the behavior)
         selection.json         what reacher-select scored, and which model it deployed
-        Reacher/               (checkpoint.keep_models) every checkpoint's model, as
-            Reacher-episode-000050.onnx   mlagents-learn keeps Reacher/Reacher-<step>.onnx
+        Reacher/               the behavior's folder, as mlagents-learn has one:
+            events.out.tfevents.*         TensorBoard summaries (tensorboard.enabled)
+            Reacher-episode-000050.onnx   (checkpoint.keep_models) every checkpoint's model,
+                                          as mlagents-learn keeps Reacher-<step>.onnx
         Player-<worker>.log    a Unity build's log
         trial.json             a sweep's trial, once it has finished (reacher_agent.sweep)
         checkpoints/
@@ -77,11 +79,16 @@ class RunPaths:
         the behavior ``Reacher?team=0``."""
         return self.root / model_file_name(behavior_name)
 
+    def behavior(self, behavior_name: str) -> Path:
+        """The behavior's own folder, as ``mlagents-learn`` has one: ``Reacher/`` (its
+        TensorBoard events, and the models ``checkpoint.keep_models`` keeps)."""
+        return self.root / behavior_name.split("?", 1)[0]
+
     def kept_model(self, behavior_name: str, episode: int) -> Path:
         """Where ``checkpoint.keep_models`` keeps the model of episode ``episode``'s checkpoint:
         ``Reacher/Reacher-episode-000050.onnx``."""
-        name = behavior_name.split("?", 1)[0]
-        return self.root / name / f"{name}-episode-{episode:06d}.onnx"
+        folder = self.behavior(behavior_name)
+        return folder / f"{folder.name}-episode-{episode:06d}.onnx"
 
     def kept_models(self) -> list[tuple[int, Path]]:
         """The models ``checkpoint.keep_models`` kept, ``(episode, path)``, oldest first."""

@@ -220,6 +220,14 @@ def train(
         sinks = Sinks([journal])
         if config.rerun.mode != "off":
             sinks.sinks.append(make_rerun_sink(config, paths, env.num_arms, recording_id, resume))
+        if config.tensorboard.enabled:
+            from reacher_agent.metrics.tensorboard_sink import TensorBoardSink
+
+            # a resumed run: TensorBoard hides what was logged after its checkpoint's step
+            purge = saved["decisions"] * env.num_arms + 1 if state is not None else None
+            sinks.sinks.append(
+                TensorBoardSink(paths.behavior(env.behavior_name), env.num_arms, purge)
+            )
         t = config.train
         sinks.sinks.append(console or ConsoleSink(t.episodes, saved["episode"], t.solved_window))
 
