@@ -134,6 +134,9 @@ class TrainConfig(_Section):
     # 0: adapt to the load, one thread per core that other processes leave free (at most
     # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
     torch_threads: NonNegativeInt = 0
+    # a run id (in the same results folder) or a run folder: the networks start from its last
+    # checkpoint, as mlagents-learn --initialize-from; the rest of the run starts fresh
+    initialize_from: str | None = None
 
 
 class CheckpointConfig(_Section):

@@ -193,6 +193,9 @@ def train(
     sinks: Sinks | None = None
     try:
         learner = Learner(d, env.obs_dim, env.act_dim, env.obs_scale, device, seed)
+        initialized = None  # before the profiler takes its first old: the networks started from
+        if config.train.initialize_from is not None and not resume:
+            initialized = initialize_networks(learner, config.train.initialize_from, paths)
         noise = OUNoise(env.num_arms, env.act_dim, d.ou_theta, d.ou_sigma, rng(seed, Stream.NOISE))
         policy = ExplorationPolicy(
             learner,
@@ -251,8 +254,9 @@ def train(
             env, learner, policy, learning, profiler, sinks, journal, writer,
             TrainSettings.from_config(config), recording_id,
         )  # fmt: skip
-        if note is not None:
-            sinks.write({"event": "note", "message": note})
+        for message in (note, initialized):
+            if message is not None:
+                sinks.write({"event": "note", "message": message})
         if state is not None:
             _restore(trainer, latest, state, replay)
             done = trainer.progress.episode
@@ -274,6 +278,38 @@ def _copy_atomically(source: Path, target: Path) -> None:
     partial = target.with_name(target.name + ".partial")
     shutil.copyfile(source, partial)
     os.replace(partial, target)
+
+
+def initialize_networks(learner: Learner, source: str, paths: RunPaths) -> str:
+    """Load the networks of ``source``'s last checkpoint (a run id in this run's results
+    folder, or a run folder) into ``learner``; returns what was done, for the run's records."""
+    run = RunPaths(paths.root.parent / source)  # a run id first, as mlagents-learn's
+    if not run.root.is_dir() and RunPaths(Path(source)).config.exists():
+        run = RunPaths(Path(source))
+    if not run.root.is_dir():
+        raise RunError(f"--initialize-from {source}: there is no run {run.root}")
+    found = ckpt.list_checkpoints(run.checkpoints)
+    if not found:
+        raise RunError(f"--initialize-from {source}: {run.root} has no checkpoint to start from")
+    state = ckpt.load_checkpoint(found[-1])["learner"]
+    theirs = {part: {k: list(v.shape) for k, v in state[part].items()} for part in Learner.NETWORKS}
+    ours = learner.network_shapes()
+    if theirs != ours:
+        differences = [
+            f"{part} {key}: {there or 'none'} there, {here or 'none'} here"
+            for part in Learner.NETWORKS
+            for key in sorted(set(theirs[part]) | set(ours[part]))
+            if (there := theirs[part].get(key)) != (here := ours[part].get(key))
+        ]
+        more = f" (and {len(differences) - 4} more)" if len(differences) > 4 else ""
+        raise ckpt.CheckpointError(
+            f"--initialize-from {source}: the networks of {found[-1]} do not fit this run's "
+            f"configuration ({'; '.join(differences[:4])}{more}); give ddpg the sizes that run "
+            f"had (its {run.config.name} says them)"
+        )
+    learner.load_networks(state)
+    return (f"the networks start from {found[-1]} (--initialize-from {source}); the replay, "
+            "the optimizers and the counters start fresh")  # fmt: skip
 
 
 def _forget_kept_models(paths: RunPaths, after: int) -> None:

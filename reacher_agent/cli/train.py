@@ -58,6 +58,13 @@ def train_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--force", action="store_true", help="overwrite the run's previous results")
     parser.add_argument(
+        "--initialize-from",
+        metavar="RUN_ID",
+        help="start the networks from that run's last checkpoint (a run id in --results-dir, "
+        "or a run folder); the replay, optimizers and counters start fresh "
+        "(train.initialize_from)",
+    )
+    parser.add_argument(
         "--set",
         dest="overrides",
         action="append",
@@ -83,6 +90,7 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
         "ddpg.device": args.device,
         "rerun.mode": args.rerun,
         "rerun.url": args.rerun_url,
+        "train.initialize_from": args.initialize_from,
     }
     return given(flags) + env_overrides(args)
 
@@ -91,6 +99,12 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
     """The config a run uses: a run that continues from a checkpoint starts from its saved
     ``config.yaml``; one that starts (over) from ``--config`` (without it, from a saved
     ``config.yaml`` if there is one, which an earlier start of the same command wrote)."""
+    if args.resume and args.initialize_from is not None:
+        raise ConfigError(
+            "--resume continues the run with its own networks, and --initialize-from starts a "
+            "run from another's: drop --initialize-from to continue it, or --resume to start it "
+            f"anew from {args.initialize_from}'s"
+        )
     saved = None
     if args.resume:
         from reacher_agent.paths import RunPaths, list_checkpoints

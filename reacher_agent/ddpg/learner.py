@@ -182,6 +182,20 @@ class Learner:
             }
         )
 
+    NETWORKS = ("normalizer", "actor", "critics", "target_actor", "target_critics")
+
+    def network_shapes(self) -> dict[str, dict[str, list[int]]]:
+        """Each network's parameter shapes, by name (what a checkpoint must fit)."""
+        return {part: {k: list(v.shape) for k, v in getattr(self, part).state_dict().items()}
+                for part in self.NETWORKS}  # fmt: skip
+
+    def load_networks(self, state: dict[str, Any]) -> None:
+        """Start from another run's networks (``state_dict()``'s): the observation scaling,
+        the actor, the critics and their targets; the optimizers, the sampling generator and
+        the update count stay this learner's (a run initialized from another starts fresh)."""
+        for part in self.NETWORKS:
+            getattr(self, part).load_state_dict(state[part])
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.normalizer.load_state_dict(state["normalizer"])
         self.actor.load_state_dict(state["actor"])
