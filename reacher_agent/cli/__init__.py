@@ -25,7 +25,10 @@ def fail(message: str, code: int) -> int:
     return code
 
 
-def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+def add_env_arguments(
+    parser: argparse.ArgumentParser,
+    env_param_help: str = "an environment parameter, e.g. goal_speed=2 (repeatable)",
+) -> None:
     """The environment flags reacher-train and reacher-eval share (``env`` config section)."""
     group = parser.add_argument_group("environment (default: the MuJoCo stand-in)")
     group.add_argument(
@@ -76,7 +79,7 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="an environment parameter, e.g. goal_speed=2 (repeatable)",
+        help=env_param_help,
     )
 
 
