@@ -20,7 +20,8 @@ env:
     quality_level: null  # engine settings, for builds with graphics
     width: null
     height: null
-  params:                # the build's EnvironmentParametersChannel keys
+  params:                # the build's EnvironmentParametersChannel keys: a number each, or a
+                         # sampler or curriculum in mlagents-learn's form (README)
     goal_size: 5.0
     goal_speed: 1.0
     gravity: 9.81

@@ -24,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from reacher_agent.env_params import FORM_TAGS, ParamValue
 from unity_env.spec import EnvParams
 
 PositiveInt = Annotated[int, Field(gt=0)]
@@ -70,7 +71,9 @@ class EnvConfig(_Section):
     num_arms: PositiveInt = 20
     max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
     goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents
-    params: dict[str, float] = Field(default_factory=lambda: EnvParams().as_dict())
+    # the build's environment parameters: a number each, or a sampler or a curriculum in
+    # mlagents-learn's form (reacher_agent.env_params), drawn for each episode
+    params: dict[str, ParamValue] = Field(default_factory=lambda: EnvParams().as_dict())
     unity: UnityConfig = Field(default_factory=UnityConfig)
 
     @field_validator("params", mode="before")
@@ -78,8 +81,24 @@ class EnvConfig(_Section):
     def _known_params(cls, value: Any) -> Any:
         if not isinstance(value, Mapping):
             return value  # pydantic reports the type
-        # The build's parameter names and checks, with its defaults filled in.
-        return EnvParams().updated(dict(value)).as_dict()
+        # The build's parameter names and checks, with its defaults filled in; the values
+        # that vary are checked by their own models.
+        EnvParams().updated(dict.fromkeys(value, 1.0))  # an unknown name is an error
+        numbers = {k: v for k, v in value.items() if not isinstance(v, Mapping | BaseModel)}
+        checked = EnvParams().updated(numbers).as_dict()  # defaults filled, numbers checked
+        return {**checked, **{k: v for k, v in value.items() if k not in numbers}}
+
+    @property
+    def fixed_params(self) -> dict[str, float]:
+        """A number for every parameter: its value, or for one that varies the build's
+        default (what an environment starts with before an episode sets it)."""
+        defaults = EnvParams().as_dict()
+        return {k: v if isinstance(v, float) else defaults[k] for k, v in self.params.items()}
+
+    @property
+    def varying_params(self) -> dict[str, Any]:
+        """The parameters drawn for each episode: a sampler or a curriculum each."""
+        return {k: v for k, v in self.params.items() if not isinstance(v, float)}
 
 
 class DDPGConfig(_Section):
@@ -225,7 +244,8 @@ class Config(_Section):
         return self.model_dump(mode="json")
 
 
-_UNION_TAGS = {"number", "beta spec"}  # names of the mix_lambda forms, not keys
+# names of the forms a value can take (mix_lambda's, env.params'), not keys
+_UNION_TAGS = {"number", "beta spec", *FORM_TAGS}
 
 
 def format_errors(

@@ -3,7 +3,7 @@ profiling's rollouts may store their transitions in the replay for later trainin
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import torch
@@ -58,25 +58,35 @@ class CandidateRollouts:
         seed: the run's seed (each round's episodes get seeds of their own from it).
         store: where every evaluation transition goes (nothing learns here: the paper reuses
             its check samples for training); None keeps nothing.
+        conditions: the values of the varying environment parameters for round ``r``
+            (one set for all its episodes: every candidate meets the same), if any vary.
     """
 
     def __init__(
-        self, env: ArmsEnv, act_with: ActWith, seed: int, store: ReplayBuffer | None = None
+        self,
+        env: ArmsEnv,
+        act_with: ActWith,
+        seed: int,
+        store: ReplayBuffer | None = None,
+        conditions: Callable[[int], Mapping[str, float] | None] | None = None,
     ) -> None:
         self.env = env
         self.act_with = act_with
         self.seed = seed
         self.storing = StoreOnly(store) if store is not None else None
+        self.conditions = conditions
 
     def __call__(self, candidates: dict[str, Params], plan: EvaluationPlan, round_: int) -> Scored:
         names = list(candidates)
         params = [candidates[name] for name in names]
         returns: dict[str, list[list[float]]] = {n: [[] for _ in range(plan.voters)] for n in names}
         decisions = 0
+        options = self.conditions(round_) if self.conditions is not None else None
         for j in range(plan.episodes):
             policy = _AssignedPolicy(self.act_with, params, plan.candidate[j])
             seed = eval_seed(self.seed, round_, j)
-            result = run_episode(self.env, policy, seed=seed, learning=self.storing)
+            result = run_episode(self.env, policy, seed=seed, learning=self.storing,
+                                 options=options)  # fmt: skip
             decisions += result.decisions
             for arm in np.flatnonzero(plan.counted[j]):
                 name = names[plan.candidate[j, arm]]

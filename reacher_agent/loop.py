@@ -11,7 +11,7 @@ decision's transitions to ``learning``, which is one of two explicit kinds:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol
 
@@ -120,13 +120,15 @@ def run_episode(
     seed: int | None,
     learning: StoreOnly | StoreAndLearn | None = None,
     on_step: Callable[[np.ndarray], None] | None = None,
+    options: Mapping[str, float] | None = None,
 ) -> EpisodeResult:
     """Play one episode of every arm; with ``learning``, store (and learn) as it goes.
 
-    ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it).
+    ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it);
+    ``options`` sets environment parameters for this episode (``env.reset``'s).
     """
     clock = time.perf_counter
-    obs = env.reset(seed=seed)
+    obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
     policy.reset()
     scores = np.zeros(env.num_arms)
     result = EpisodeResult(scores=scores, decisions=0)

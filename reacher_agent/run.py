@@ -33,6 +33,8 @@ class Stream(IntEnum):
     EVAL_SEEDS = 4  # the environment's seeds for each profiling round
     MIX_LAMBDA = 5  # profiling's mixing weight
     WARMUP = 6  # the warm-up's uniform actions
+    ENV_PARAMS = 7  # a training episode's values of the varying env.params
+    ROUND_PARAMS = 8  # a profiling round's values of them (one set for all its episodes)
 
 
 def rng(seed: int, stream: Stream) -> np.random.Generator:

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from reacher_agent import checkpoint as ckpt
+from reacher_agent.conditions import EnvConditions
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
 from reacher_agent.ddpg import (
@@ -99,7 +100,7 @@ def env_spec(config: Config, index: int, log_folder: Path | None) -> tuple[str, 
             bind=u.bind,
             no_graphics=u.no_graphics,
             time_scale=u.time_scale,
-            env_params=env.params,
+            env_params=env.fixed_params,
             timeout_wait=u.timeout_wait,
             seed=config.train.seed + index,
             log_folder=log_folder,
@@ -111,12 +112,16 @@ def env_spec(config: Config, index: int, log_folder: Path | None) -> tuple[str, 
         num_arms=env.num_arms,
         max_angular_speed=env.max_angular_speed,
         goal_height=env.goal_height,
-        **env.params,
+        **env.fixed_params,
     )
 
 
 def make_profiler(
-    config: Config, env: ArmsEnv, learner: Learner, replay: ReplayBuffer
+    config: Config,
+    env: ArmsEnv,
+    learner: Learner,
+    replay: ReplayBuffer,
+    conditions: EnvConditions | None = None,
 ) -> RewardProfiler:
     """Reward profiling wired to this learner and environment; the profiler sees only
     functions to copy, load and score parameters. Too few arms for the voters is a RunError."""
@@ -138,7 +143,13 @@ def make_profiler(
             rng=rng(config.train.seed, Stream.MIX_LAMBDA),
             get_params=lambda: learner.profiled_parameters(p.scope),
             set_params=learner.load_profiled_parameters,
-            rollouts=CandidateRollouts(env, learner.act_with, config.train.seed, store=replay),
+            rollouts=CandidateRollouts(
+                env,
+                learner.act_with,
+                config.train.seed,
+                store=replay,
+                conditions=conditions.round if conditions is not None else None,
+            ),
             old_margin=p.old_margin,
         )
     except ValueError as error:  # the voters' arm count, checked by the profiler
@@ -162,11 +173,12 @@ def make_rerun_sink(
         bind=r.bind,
         web_port=r.web_port,
         grpc_port=r.grpc_port,
-        goal_radius=goal_radius(config.env.params["goal_size"]),
+        goal_radius=goal_radius(config.env.fixed_params["goal_size"]),
         solved_score=config.train.solved_score,
         window=config.train.solved_window,
         history=history,
         keep_viewer=r.keep_viewer,
+        conditions=bool(config.env.varying_params),
     )
     if sink.viewer_url:
         print(f"Rerun web viewer: {sink.viewer_url}", file=sys.stderr, flush=True)
@@ -206,7 +218,11 @@ def train(
         replay = ReplayBuffer(d.buffer_size, env.obs_dim, env.act_dim)
         schedule = UpdateSchedule(d.update_every, d.gradient_steps, d.learning_starts, d.batch_size)
         learning = StoreAndLearn(learner, replay, schedule, rng(seed, Stream.REPLAY), threads)
-        profiler = make_profiler(config, env, learner, replay)
+        conditions = None
+        if config.env.varying_params:
+            conditions = EnvConditions(config.env.varying_params, seed, config.train.episodes,
+                                       env.behavior_name)  # fmt: skip
+        profiler = make_profiler(config, env, learner, replay, conditions)
 
         latest, state = _latest_state(paths) if resume else (None, None)
         saved = state["trainer"] if state else {"metrics_lines": 0, "episode": 0}
@@ -252,7 +268,7 @@ def train(
         )
         trainer = Trainer(
             env, learner, policy, learning, profiler, sinks, journal, writer,
-            TrainSettings.from_config(config), recording_id,
+            TrainSettings.from_config(config), recording_id, conditions,
         )  # fmt: skip
         for message in (note, initialized):
             if message is not None:

@@ -52,6 +52,15 @@ class ProfilerFace(Stateful, Protocol):
     def run_round(self, episode: int) -> RoundResult: ...
 
 
+class ConditionsFace(Stateful, Protocol):
+    """The varying environment parameters (reacher_agent.conditions.EnvConditions)."""
+
+    def episode(self, episode: int) -> dict[str, float] | None: ...
+    def round(self, round_: int) -> dict[str, float] | None: ...
+    def observe(self, episode: int, score: float) -> list[dict[str, Any]]: ...
+    def lesson_numbers(self) -> dict[str, int]: ...
+
+
 class Journal(Protocol):
     lines: int  # lines written to metrics.jsonl so far
 
@@ -121,6 +130,8 @@ class Trainer:
         checkpoints: writes a checkpoint of the state.
         settings: the run's budget, seed, solved test and schedules.
         recording_id: the Rerun recording's id, kept in checkpoints for resumed runs.
+        conditions: the values of the environment parameters that vary by episode, and the
+            curricula's lessons (None: all are fixed).
     """
 
     def __init__(
@@ -135,6 +146,7 @@ class Trainer:
         checkpoints: CheckpointsFace,
         settings: TrainSettings,
         recording_id: str | None = None,
+        conditions: ConditionsFace | None = None,
     ) -> None:
         self.env = env
         self.learner = learner
@@ -146,6 +158,7 @@ class Trainer:
         self.checkpoints = checkpoints
         self.settings = settings
         self.recording_id = recording_id
+        self.conditions = conditions
         self.restarts = RestartBudget(settings.max_restarts)
         self.progress = Progress()
         self.last_checkpoint: Path | None = None
@@ -182,6 +195,7 @@ class Trainer:
     def train_episode(self) -> EpisodeResult:
         """Play (and learn from) the next training episode; report it."""
         episode = self.progress.episode + 1
+        params = self.conditions.episode(episode) if self.conditions is not None else None
         while True:
             started = time.perf_counter()
             warming_up = not self.learning.schedule.started(len(self.learning.replay))
@@ -192,7 +206,8 @@ class Trainer:
                     self.policy,
                     episode_seed(self.settings.seed, episode),
                     self.learning,
-                    on_step=self._frames(episode),
+                    on_step=self._frames(episode, params),
+                    options=params,
                 )
                 break
             except EnvironmentCrashed as error:
@@ -201,8 +216,11 @@ class Trainer:
         self.progress.episode = episode
         self.progress.decisions += result.decisions
         self.progress.wall_time += episode_time
-        trailing = self._report_episode(result, episode_time)
+        trailing = self._report_episode(result, episode_time, params)
         self._check_solved(trailing)
+        if self.conditions is not None:
+            for lesson in self.conditions.observe(episode, float(result.scores.mean())):
+                self.sinks.write(lesson)
         return result
 
     def profiling_round(self) -> RoundResult:
@@ -251,6 +269,7 @@ class Trainer:
             "policy": self.policy.state_dict(),
             "learning": self.learning.state_dict(),
             "profiler": self.profiler.state_dict(),
+            **({"conditions": self.conditions.state_dict()} if self.conditions is not None else {}),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -260,6 +279,8 @@ class Trainer:
         self.policy.load_state_dict(state["policy"])
         self.profiler.load_state_dict(state["profiler"])
         self.learning.load_state_dict(state["learning"])
+        if self.conditions is not None:  # a checkpoint of a run with fixed parameters has none
+            self.conditions.load_state_dict(state.get("conditions", {}))
         own = state["trainer"]
         self.progress = Progress(
             episode=int(own["episode"]),
@@ -273,7 +294,9 @@ class Trainer:
 
     # -- reports -------------------------------------------------------------------------
 
-    def _report_episode(self, result: EpisodeResult, episode_time: float) -> float:
+    def _report_episode(
+        self, result: EpisodeResult, episode_time: float, params: dict[str, float] | None = None
+    ) -> float:
         """Record the episode; returns the trailing mean of the episode scores."""
         p = self.progress
         score_mean = float(result.scores.mean())
@@ -300,9 +323,15 @@ class Trainer:
                 "updates": self.learner.updates,
                 "losses": result.losses,
                 "torch_threads": self.learning.threads.threads if self.learning.threads else None,
+                # the values of the parameters that vary, and the curricula's lessons
+                **({"env_params": params} if params is not None else {}),
+                **({"lessons": lessons} if (lessons := self._lessons()) else {}),
             }
         )
         return trailing
+
+    def _lessons(self) -> dict[str, int]:
+        return self.conditions.lesson_numbers() if self.conditions is not None else {}
 
     def _check_solved(self, trailing: float) -> None:
         """Solved: the trailing mean over a full window reaches ``solved_score``."""
@@ -340,15 +369,20 @@ class Trainer:
                 "winner": v.winner,
                 "eval_episodes": r.eval_episodes,
                 "eval_time": r.eval_time,
+                # the varying parameters' values, the same for all the round's episodes
+                **({"env_params": self.conditions.round(r.round)} if self.conditions else {}),
                 "message": f"profiling round {r.round} at episode {r.episode}: {summary} "
                 f"-> {v.winner} (lambda {r.lam:.3f}, {r.eval_episodes} eval episodes, "
                 f"{r.eval_time:.1f}s)",
             }
         )
 
-    def _frames(self, episode: int) -> Callable[[np.ndarray], None] | None:
+    def _frames(
+        self, episode: int, params: dict[str, float] | None = None
+    ) -> Callable[[np.ndarray], None] | None:
         """For the first episode and every ``draw_every``-th after it, every ``frames_every``-th
-        observation goes to the sinks as a ``frame`` (the Rerun 3D view draws it)."""
+        observation goes to the sinks as a ``frame`` (the Rerun 3D view draws it, with the
+        episode's varying parameters: the goals' size)."""
         s = self.settings
         if s.frames_every is None or (episode - 1) % s.draw_every:
             return None
@@ -357,9 +391,8 @@ class Trainer:
         def on_step(obs: np.ndarray) -> None:
             t = next(counter)
             if t % s.frames_every == 0:
-                self.sinks.write(
-                    {"event": "frame", "episode": episode, "env_step": start + t, "obs": obs}
-                )
+                frame = {"event": "frame", "episode": episode, "env_step": start + t, "obs": obs}
+                self.sinks.write(frame if params is None else {**frame, "env_params": params})
 
         return on_step
 

@@ -159,7 +159,7 @@ def write_json(path: Path, what: str, rows, episodes: int, seed: int) -> None:
         "seed": seed,
         "rows": [
             {
-                "env_params": config.env.params,
+                "env_params": config.env.fixed_params,
                 "mean": float(scores.mean()),
                 "std": float(scores.std()),
                 "episode_means": [float(m) for m in scores.mean(axis=1)],

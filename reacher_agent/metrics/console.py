@@ -43,7 +43,7 @@ class ConsoleSink:
         event = record.get("event")
         if event == "episode":
             self._episode(record)
-        elif event in ("solved", "checkpoint", "interrupted", "note", "profiling"):
+        elif event in ("solved", "checkpoint", "interrupted", "note", "profiling", "lesson"):
             self._line(record.get("message", str(dict(record))))
 
     def _episode(self, r: Mapping[str, Any]) -> None:

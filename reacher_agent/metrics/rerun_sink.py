@@ -37,6 +37,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from unity_env.geometry import arm_points
+from unity_env.geometry import goal_radius as radius_of_goal
 from unity_env.spec import HAND_RADIUS
 
 APPLICATION_ID = "reacher-agent"
@@ -119,9 +120,10 @@ class _Streams:
             stream.set_time(*args, **kwargs)
 
 
-def blueprint(num_arms: int) -> rrb.Blueprint:
+def blueprint(num_arms: int, conditions: bool = False) -> rrb.Blueprint:
     """What a user sees first: returns, per-arm returns, profiling, learning, throughput, the
-    arms in 3D."""
+    arms in 3D; with ``conditions``, the environment parameters that vary and their lessons."""
+    varying = [rrb.TimeSeriesView(origin="/conditions", name="Environment parameters")]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -137,6 +139,7 @@ def blueprint(num_arms: int) -> rrb.Blueprint:
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/arm_returns", name=f"Per-arm returns ({num_arms})"),
+                *(varying if conditions else []),
                 rrb.Spatial3DView(origin="/scene", name="Arms"),
                 rrb.TextLogView(origin="/events", name="Events"),
             ),
@@ -168,6 +171,9 @@ class RerunSink:
             (``train.solved_score``, ``train.solved_window``).
         history: records already in metrics.jsonl (a resumed run logs them again, so that the
             recording holds the whole run).
+        keep_viewer: ``serve``: leave the web viewer running after the run.
+        conditions: some environment parameters vary by episode: a view of their values and
+            lessons (``conditions/``).
     """
 
     def __init__(
@@ -185,6 +191,7 @@ class RerunSink:
         window: int = 100,
         history: Iterable[Mapping[str, Any]] = (),
         keep_viewer: bool = False,
+        conditions: bool = False,
     ) -> None:
         self.num_arms = num_arms
         self.goal_radius = goal_radius
@@ -211,14 +218,18 @@ class RerunSink:
         self.live_url = live_url
         self.file = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
         try:
-            self.file.set_sinks(rr.FileSink(str(path)), default_blueprint=blueprint(num_arms))
+            self.file.set_sinks(
+                rr.FileSink(str(path)), default_blueprint=blueprint(num_arms, conditions)
+            )
         except Exception as error:  # the SDK raises its own errors for an unwritable file
             self._stop_viewer()
             raise OSError(f"cannot write the Rerun recording {path}: {error}") from None
         self.live = None
         if live_url is not None:
             self.live = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            self.live.set_sinks(rr.GrpcSink(live_url), default_blueprint=blueprint(num_arms))
+            self.live.set_sinks(
+                rr.GrpcSink(live_url), default_blueprint=blueprint(num_arms, conditions)
+            )
         self.rec = _Streams(self.file, self.live)
         self._static_styles()
         for record in history:
@@ -334,6 +345,10 @@ class RerunSink:
         log("throughput/decisions_per_s", rr.Scalars(r["decisions"] / seconds))
         for part, value in r["time"].items():
             log(f"throughput/seconds/{part}", rr.Scalars(value))
+        for key, value in r.get("env_params", {}).items():  # the parameters that vary
+            log(f"conditions/{key}", rr.Scalars(value))
+        for key, lesson in r.get("lessons", {}).items():
+            log(f"conditions/lesson/{key}", rr.Scalars(lesson))
 
     def _profiling(self, r: Mapping[str, Any]) -> None:
         self.rec.set_time("episode", sequence=int(r["episode"]))
@@ -357,6 +372,8 @@ class RerunSink:
             "scene/hands",
             rr.Points3D(g["hand"] + origin, radii=HAND_RADIUS, colors=[240, 240, 240]),
         )
-        log("scene/goals", rr.Points3D(g["goal"] + origin, radii=self.goal_radius,
+        size = r.get("env_params", {}).get("goal_size")  # when it varies by episode
+        radius = self.goal_radius if size is None else radius_of_goal(size)
+        log("scene/goals", rr.Points3D(g["goal"] + origin, radii=radius,
                                        colors=[15, 157, 88, 120]))  # fmt: skip
         log("scene/anchors", rr.Points3D(origin, radii=0.5, colors=[120, 120, 120]))

@@ -17,6 +17,8 @@ ML-Agents summary means it has that summary's name; the rest have names of their
 ``Profiling/Score/<candidate>``   a round's mean deterministic score of old, new and mix
 ``Profiling/Winner/<candidate>``  1 for the candidate the round kept, 0 for the others
 ``Profiling/Lambda``              the round's mixing weight
+``Environment/Lesson Number/<p>`` a curriculum's lesson (ML-Agents' name)
+``Environment Parameters/<p>``    the episode's value of a parameter that varies
 ``Time/Episode``, ``Time/<part>`` seconds of the episode: the environment, acting, learning
 ================================  =====================================================
 
@@ -38,7 +40,7 @@ from typing import Any
 import numpy as np
 
 TIME_PARTS = {"env": "Environment", "act": "Act", "learn": "Learn"}
-TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note")
+TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note", "lesson")
 
 
 class TensorBoardSink:
@@ -101,6 +103,10 @@ class TensorBoardSink:
                          ("q", "Policy/Extrinsic Value Estimate")):  # fmt: skip
             if losses.get(key) is not None:
                 self._scalar(tag, losses[key])
+        for key, value in r.get("env_params", {}).items():  # the parameters that vary
+            self._scalar(f"Environment Parameters/{key}", value)
+        for key, lesson in r.get("lessons", {}).items():
+            self._scalar(f"Environment/Lesson Number/{key}", lesson)
         self._scalar("Time/Episode", r["episode_time"])
         for part, name in TIME_PARTS.items():
             if part in r.get("time", {}):
