@@ -112,7 +112,8 @@ def _trial_name(point: Mapping[str, Any]) -> str:
 
 
 def _override(key: str, value: Any) -> str:
-    dumped = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+    dumped = yaml.safe_dump(value, default_flow_style=True, width=float("inf"))
+    dumped = dumped.strip().removesuffix("...").strip()  # one line, even for a curriculum
     return f"{key}={dumped}"
 
 
