@@ -63,8 +63,9 @@ def test_records_become_mlagents_learn_summaries(tmp_path):
 def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_replays(tmp_path):
     common = ["--run-id", "tb", "--seed", "2", "--set", "checkpoint.every_episodes=2",
               "--set", "profiling.every_episodes=2", "--rerun", "off"]  # fmt: skip
-    train(tmp_path, *common, "--episodes", "4")
+    result = train(tmp_path, *common, "--episodes", "4")
     run = tmp_path / "tb"
+    assert f"Reacher/ (TensorBoard: tensorboard --logdir {tmp_path})" in result.stderr
     first = read(run / "Reacher")
     expected = [(r["transitions"], pytest.approx(r["score_mean"])) for r in records(run)]
     assert len(expected) == 4

@@ -166,9 +166,16 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     models = "".join(
         f", {m.name} (the policy, for Unity)" for m in sorted(paths.root.glob("*.onnx"))
     )
+    events = sorted(paths.root.glob("*/events.out.tfevents.*"))
+    tensorboard = (
+        f", {events[0].parent.name}/ (TensorBoard: tensorboard --logdir {paths.root.parent})"
+        if events
+        else ""
+    )
     print(
         f"{summary.episodes} episodes, {solved}. Results in {paths.root}: config.yaml, "
-        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){models}{recording}",
+        f"metrics.jsonl, checkpoints/ (last: {summary.last_checkpoint.name}){models}{recording}"
+        f"{tensorboard}",
         file=sys.stderr,
     )
     return stop.exit_code if summary.interrupted else EXIT_OK
