@@ -1,0 +1,116 @@
+"""The learner's update against its matrix-multiply floor, measured the same way in one process,
+on 1 and 2 torch threads (issue 23).
+
+    python benchmarks/bench_update.py                  # the default learner: batch 128, [400, 300]
+    python benchmarks/bench_update.py --algorithm td3
+
+Three figures per thread count, each the median over ``--blocks`` interleaved blocks of
+``--steps`` calls (so that drift on a shared machine cancels):
+
+- ``sample + update``: what ``StoreAndLearn`` does per gradient step: a batch drawn from a
+  filled replay buffer, then ``Learner.update``;
+- ``update``: ``Learner.update`` on a batch drawn beforehand;
+- ``GEMM floor``: the update's matrix products alone, as plain ``torch.mm`` into preallocated
+  outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
+  of the critic and actor losses; TD3 adds a second critic's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg import Learner, ReplayBuffer
+from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE
+
+
+def gemm_shapes(cfg: DDPGConfig, obs: int, act: int, td3: bool) -> list[tuple[int, int, int]]:
+    """(m, k, n) of every matrix product of one update: ``[m, k] @ [k, n]``."""
+    b = cfg.batch_size
+    actor = [obs, *cfg.actor_hidden, act]
+    critic = [obs + act, *cfg.critic_hidden, 1]
+    critics = 2 if td3 else 1
+
+    def forward(sizes):
+        return [(b, sizes[i], sizes[i + 1]) for i in range(len(sizes) - 1)]
+
+    def backward(sizes, weights: bool, first_input: bool):
+        shapes = []
+        for i in reversed(range(len(sizes) - 1)):
+            if weights:  # dW = dY^T X: [out, b] @ [b, in]
+                shapes.append((sizes[i + 1], b, sizes[i]))
+            if i > 0 or first_input:  # dX = dY W: [b, out] @ [out, in]
+                shapes.append((b, sizes[i + 1], sizes[i]))
+        return shapes
+
+    shapes = forward(actor) + critics * forward(critic)  # the target: next action, next Q
+    shapes += critics * (forward(critic) + backward(critic, True, False))  # the critic loss
+    shapes += forward(actor) + forward(critic)  # the actor loss: Q(s, actor(s))
+    shapes += backward(critic, False, True) + backward(actor, True, False)
+    return shapes
+
+
+def timed(fn, steps: int) -> float:
+    started = time.perf_counter()
+    for _ in range(steps):
+        fn()
+    return (time.perf_counter() - started) / steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algorithm", choices=["ddpg", "td3"], default="ddpg")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--blocks", type=int, default=15)
+    parser.add_argument("--steps", type=int, default=40)
+    args = parser.parse_args()
+    cfg = DDPGConfig(algorithm=args.algorithm)
+    learner = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
+    rng = np.random.default_rng(0)
+    replay = ReplayBuffer(200_000, OBS_DIM, ACT_DIM)
+    for _ in range(10):  # 200 000 transitions of plausible magnitudes
+        n = 20_000
+        obs = (rng.standard_normal((n, OBS_DIM)) * OBS_SCALE).astype(np.float32)
+        replay.add(obs, rng.uniform(-1, 1, (n, ACT_DIM)).astype(np.float32),
+                         rng.random(n).astype(np.float32) * 0.1, obs,
+                         np.zeros(n, dtype=np.float32))  # fmt: skip
+    batch = replay.sample(cfg.batch_size, rng)
+    shapes = gemm_shapes(cfg, OBS_DIM, ACT_DIM, args.algorithm == "td3")
+    gemms = [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n in shapes]
+    flops = sum(2 * m * k * n for m, k, n in shapes)
+
+    def floor() -> None:
+        for a, b, out in gemms:
+            torch.mm(a, b, out=out)
+
+    cases = {
+        "sample + update": lambda: learner.update(replay.sample(cfg.batch_size, rng)),
+        "update": lambda: learner.update(batch),
+        "GEMM floor": floor,
+    }
+    print(f"{args.algorithm}, batch {cfg.batch_size}, actor {cfg.actor_hidden}, critic "
+          f"{cfg.critic_hidden}: {len(shapes)} matrix products, {flops / 1e6:.1f} MFLOP per "
+          f"update; torch {torch.__version__}")  # fmt: skip
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for fn in cases.values():
+            timed(fn, args.steps)  # warm-up
+        results: dict[str, list[float]] = {name: [] for name in cases}
+        for _ in range(args.blocks):
+            for name, fn in cases.items():
+                results[name].append(timed(fn, args.steps))
+        medians = {name: statistics.median(v) for name, v in results.items()}
+        gflops = flops / medians["GEMM floor"] / 1e9
+        print(f"{threads} thread{'s' if threads > 1 else ''}: " + ", ".join(
+            f"{name} {ms * 1e3:.2f} ms" for name, ms in medians.items())
+            + f"; update / floor {medians['update'] / medians['GEMM floor']:.2f}x; "
+            f"floor {gflops:.1f} GFLOP/s")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
