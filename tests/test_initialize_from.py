@@ -35,6 +35,15 @@ def test_the_networks_start_from_the_other_runs_last_checkpoint_and_nothing_else
     again = train(tmp_path, "--run-id", "b", "--episodes", "2", "--resume", "--rerun", "off")
     assert "the networks start from" not in again.stderr
     assert [r["episode"] for r in records(tmp_path / "b")] == [1, 2]
+    # a restarting container's one command: the first start initializes, a restart continues
+    command = ["--run-id", "job", "--resume", "auto", "--initialize-from", "a", "--rerun", "off",
+               *NO_UPDATES]  # fmt: skip
+    first = train(tmp_path, *command, "--episodes", "1")
+    assert "the networks start from" in first.stderr
+    restart = train(tmp_path, *command, "--episodes", "2")
+    assert (
+        "continuing the run" in restart.stderr and "the networks start from" not in restart.stderr
+    )
 
 
 def test_networks_that_do_not_fit_are_named_with_both_shapes(tmp_path):

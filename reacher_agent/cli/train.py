@@ -99,7 +99,9 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
     """The config a run uses: a run that continues from a checkpoint starts from its saved
     ``config.yaml``; one that starts (over) from ``--config`` (without it, from a saved
     ``config.yaml`` if there is one, which an earlier start of the same command wrote)."""
-    if args.resume and args.initialize_from is not None:
+    # --resume auto with --initialize-from is one restarting command: the first start
+    # initializes, a restart continues the run's own networks
+    if args.resume is True and args.initialize_from is not None:
         raise ConfigError(
             "--resume continues the run with its own networks, and --initialize-from starts a "
             "run from another's: drop --initialize-from to continue it, or --resume to start it "
