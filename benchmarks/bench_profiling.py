@@ -21,7 +21,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from reacher_agent.study import format_table, load_run, plot, summarize_groups
+from reacher_agent.study import load_run, summarize_groups
+from reacher_agent.study_report import format_table, plot
 
 VARIANTS = ("vanilla", "lookback", "mixup", "three_points")
 

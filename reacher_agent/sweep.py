@@ -313,7 +313,8 @@ def run_sweep(
     failed: list[str] = []
     if todo:
         failed = _schedule(spec, todo, results, budgets, address, say, report_every)
-    from reacher_agent.study import format_table, summarize
+    from reacher_agent.study import summarize
+    from reacher_agent.study_report import format_table
 
     try:
         say(format_table(summarize(results)))

@@ -12,7 +12,6 @@ import pytest
 from reacher_agent.study import (
     after_reaching,
     first_reaching,
-    format_seeds,
     paired,
     round_decisions,
     rounds_to_95,
@@ -21,6 +20,7 @@ from reacher_agent.study import (
     trailing_mean,
     unfinished_trials,
 )
+from reacher_agent.study_report import format_seeds
 
 BIN = Path(sys.executable).parent
 

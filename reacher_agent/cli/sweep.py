@@ -88,14 +88,8 @@ def summarize_main(argv: Sequence[str]) -> int:
             return fail(f"{folder} is not a folder", EXIT_USAGE)
     import json
 
-    from reacher_agent.study import (
-        format_rounds,
-        format_seeds,
-        format_table,
-        plot,
-        summarize,
-        unfinished_trials,
-    )
+    from reacher_agent.study import summarize, unfinished_trials
+    from reacher_agent.study_report import format_rounds, format_seeds, format_table, plot
 
     try:
         table = summarize(args.results, args.episodes, args.against)
