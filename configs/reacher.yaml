@@ -59,6 +59,8 @@ train:
   solved_score: 30.0
   solved_window: 100
   torch_threads: 0       # 0: one per free core, adapting to the load; N: fixed
+  initialize_from: null  # a run id or folder: the networks start from its last checkpoint
+  resume: false          # false | true | auto (as --resume, --resume auto; the flag wins)
 
 checkpoint:
   every_episodes: 10

@@ -156,6 +156,17 @@ class TrainConfig(_Section):
     # a run id (in the same results folder) or a run folder: the networks start from its last
     # checkpoint, as mlagents-learn --initialize-from; the rest of the run starts fresh
     initialize_from: str | None = None
+    # what a run that finds its folder does, unless --resume says (the --config file's value
+    # counts, as mlagents-learn's run configuration): false: refuse a folder with data (or
+    # --force); true: continue (--resume); auto: continue if it can, else start (--resume auto)
+    resume: bool | Literal["auto"] = False
+
+    @field_validator("resume", mode="before")
+    @classmethod
+    def _resume_mode(cls, value: Any) -> Any:
+        if isinstance(value, bool) or value == "auto":
+            return value
+        raise ValueError("must be true, false or auto")
 
 
 class CheckpointConfig(_Section):

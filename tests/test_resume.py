@@ -141,3 +141,18 @@ def test_kill_9_at_random_moments_then_the_same_command_gives_the_uninterrupted_
     assert kills >= 1  # the first attempt, from nothing, cannot end before its moment
     assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
     assert [r["episode"] for r in records(tmp_path / "killed")] == list(range(1, 7))
+
+
+def test_train_resume_auto_in_the_config_file_is_the_flag(tmp_path):
+    config = tmp_path / "job.yaml"
+    config.write_text("train:\n  resume: auto\n")
+    command = ["--run-id", "cfg", "--config", str(config), "--rerun", "off"]
+    first = train(tmp_path, *command, "--episodes", "1")
+    assert "held no run: starting it" in first.stderr
+    again = train(tmp_path, *command, "--episodes", "2")
+    assert "has a checkpoint: continuing the run" in again.stderr
+    refused = train(tmp_path, *command, "--episodes", "2", "--set", "train.resume=false",
+                    check=False)  # fmt: skip
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+    bad = train(tmp_path, *command, "--set", "train.resume=sometimes", check=False)
+    assert bad.returncode == 2 and "train.resume: must be true, false or auto" in bad.stderr

@@ -50,7 +50,7 @@ def train_parser() -> argparse.ArgumentParser:
         "--resume",
         nargs="?",
         const=True,
-        default=False,
+        default=None,  # not given: the configuration's train.resume
         type=_resume_mode,
         metavar="auto",
         help="continue the run from its last checkpoint; --resume auto: continue it if it has "
@@ -95,10 +95,22 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
     return given(flags) + env_overrides(args)
 
 
+def resume_mode(args: argparse.Namespace) -> bool | str:
+    """``--resume`` (``True``) or ``--resume auto`` if given, else the ``train.resume`` of
+    ``--config`` and ``--set`` (as mlagents-learn reads ``resume`` from its run configuration)."""
+    if args.resume is not None:
+        return args.resume
+    base = read_yaml(args.config) if args.config is not None else {}
+    return build_config(
+        apply_overrides(base, [*args.overrides, *_flag_overrides(args)])
+    ).train.resume
+
+
 def resolve_train_config(args: argparse.Namespace) -> Config:
     """The config a run uses: a run that continues from a checkpoint starts from its saved
     ``config.yaml``; one that starts (over) from ``--config`` (without it, from a saved
-    ``config.yaml`` if there is one, which an earlier start of the same command wrote)."""
+    ``config.yaml`` if there is one, which an earlier start of the same command wrote).
+    ``args.resume`` is the resolved mode (:func:`resume_mode`)."""
     # --resume auto with --initialize-from is one restarting command: the first start
     # initializes, a restart continues the run's own networks
     if args.resume is True and args.initialize_from is not None:
@@ -131,6 +143,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
 
     stop = stopping.install()  # SIGTERM and SIGHUP do what Ctrl-C does
     try:
+        args.resume = resume_mode(args)
         config = resolve_train_config(args)
     except ConfigError as error:
         return fail(str(error), EXIT_USAGE)
