@@ -160,7 +160,7 @@ def test_a_build_is_sent_each_episodes_values_before_its_reset(tmp_path):
 
 
 def test_the_dashboards_draw_the_values_and_the_lessons(tmp_path):
-    from test_rerun import recording
+    from test_rerun import recording, view_names
     from test_tensorboard import read, scalars
 
     sized = "env.params.goal_size={sampler_type: uniform, sampler_parameters: {min_value: 2, max_value: 8}}"  # noqa: E501
@@ -184,14 +184,7 @@ def test_the_dashboards_draw_the_values_and_the_lessons(tmp_path):
                 radii.setdefault(ep, set()).add(round(r[0], 4))
     assert radii == {e["episode"]: {round(0.5 * e["env_params"]["goal_size"], 4)}
                      for e in episodes}  # fmt: skip
-    [blueprint] = reader.blueprints()
-    names = set()
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:display_name" in batch.schema.names:
-            for value in batch.column("ViewBlueprint:display_name").to_pylist():
-                names.update(value or [])
-    assert "Environment parameters" in names
+    assert "Environment parameters" in view_names(reader)
     events = read(run / "Reacher")
     assert [v for _, v in scalars(events, "Environment Parameters/goal_speed")] == \
         pytest.approx([e["env_params"]["goal_speed"] for e in episodes])  # fmt: skip

@@ -58,6 +58,18 @@ def recording(path):
     return rows, reader
 
 
+def view_names(reader):
+    """The display names of the views in a recording's default blueprint."""
+    [blueprint] = reader.blueprints()
+    names = set()
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:display_name" in batch.schema.names:
+            for value in batch.column("ViewBlueprint:display_name").to_pylist():
+                names.update(value or [])
+    return names
+
+
 def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_path):
     result = train(tmp_path, "--run-id", "r", "--episodes", "3", "--rerun", "save")
     run = tmp_path / "r"
@@ -79,13 +91,7 @@ def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_
     assert store.recording_id == state["trainer"]["recording_id"] and store.recording_id[:2] == "r-"
     assert "recording_id: null" in (run / "config.yaml").read_text()
     # the default blueprint travels with the recording
-    [blueprint] = reader.blueprints()
-    names = set()
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:display_name" in batch.schema.names:
-            for value in batch.column("ViewBlueprint:display_name").to_pylist():
-                names.update(value or [])
+    names = view_names(reader)
     assert {"Returns", "Profiling rounds", "Arms", "Per-arm returns (4)"} <= names
 
 
