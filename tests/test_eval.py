@@ -58,3 +58,9 @@ def test_a_bad_value_in_the_report_is_named_before_anything_runs(trained):
     result = reacher_eval(trained, "--env-param", "goal_speed=0.5,fast", check=False)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "'goal_speed' must be a number, got 'fast'" in result.stderr
+
+
+def test_a_change_outside_the_env_section_is_refused(trained):
+    result = reacher_eval(trained, "--set", "ddpg.batch_size=7", check=False)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "reacher-eval only changes the env section, not 'ddpg.batch_size=7'" in result.stderr

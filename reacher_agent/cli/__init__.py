@@ -83,6 +83,27 @@ def add_env_arguments(
     )
 
 
+def add_env_set_argument(parser: argparse.ArgumentParser) -> None:
+    """``--set env.KEY=VALUE`` for the commands that run a trained policy: they may change the
+    environment it runs in, nothing else (see :func:`env_set_overrides`)."""
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="env.KEY=VALUE",
+        help="change the environment (repeatable)",
+    )
+
+
+def env_set_overrides(args: argparse.Namespace, prog: str) -> list[str]:
+    """The ``--set`` items of :func:`add_env_set_argument`, refused outside the env section."""
+    bad = [o for o in args.overrides if not o.startswith("env.")]
+    if bad:
+        raise ConfigError(f"{prog} only changes the env section, not {bad[0]!r}")
+    return list(args.overrides)
+
+
 def given(flags: dict[str, object]) -> list[str]:
     """``--set``-style overrides for the flags the user gave (None: left out)."""
     return [f"{key}={value}" for key, value in flags.items() if value is not None]

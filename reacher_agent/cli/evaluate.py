@@ -14,7 +14,9 @@ from reacher_agent.cli import (
     EXIT_OK,
     EXIT_USAGE,
     add_env_arguments,
+    add_env_set_argument,
     env_overrides,
+    env_set_overrides,
     fail,
     run_entry,
 )
@@ -39,14 +41,7 @@ def eval_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--json", type=Path, metavar="FILE", help="also write the scores (every row's) as JSON"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="env.KEY=VALUE",
-        help="change the environment (repeatable)",
-    )
+    add_env_set_argument(parser)
     add_env_arguments(
         parser,
         env_param_help="an environment parameter, e.g. goal_speed=2 (repeatable); several "
@@ -88,10 +83,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     rows = []
     try:
         flags = [f"ddpg.device={args.device}"] if args.device else []
-        bad = [o for o in args.overrides if not o.startswith("env.")]
-        if bad:
-            raise ConfigError(f"reacher-eval only changes the env section, not {bad[0]!r}")
-        overrides = [*args.overrides, *env_overrides(args), *flags]
+        env_set = env_set_overrides(args, "reacher-eval")
+        overrides = [*env_set, *env_overrides(args), *flags]
         if args.target.suffix == ".onnx":
             if not args.target.is_file():
                 raise FileNotFoundError(f"{args.target} does not exist")

@@ -13,7 +13,9 @@ from reacher_agent.cli import (
     EXIT_OK,
     EXIT_USAGE,
     add_env_arguments,
+    add_env_set_argument,
     env_overrides,
+    env_set_overrides,
     fail,
     run_entry,
 )
@@ -49,14 +51,7 @@ def select_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--dry-run", action="store_true", help="print the scores; leave Reacher.onnx as it is"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="env.KEY=VALUE",
-        help="change the environment (repeatable)",
-    )
+    add_env_set_argument(parser)
     add_env_arguments(parser)
     return parser
 
@@ -79,9 +74,7 @@ def select_main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError("--episodes and --every must be at least 1")
         if not run.config.is_file():
             raise ConfigError(f"{args.run} is not a run folder (it has no config.yaml)")
-        bad = [o for o in args.overrides if not o.startswith("env.")]
-        if bad:
-            raise ConfigError(f"reacher-select only changes the env section, not {bad[0]!r}")
+        env_set = env_set_overrides(args, "reacher-select")
         holder = held_by(run)
         if holder is not None and not args.dry_run:
             raise ConfigError(
@@ -89,7 +82,7 @@ def select_main(argv: Sequence[str] | None = None) -> int:
                 "Reacher.onnx when it ends: select after that, or score with --dry-run"
             )
         config = build_config(
-            apply_overrides(read_yaml(run.config), [*args.overrides, *env_overrides(args)])
+            apply_overrides(read_yaml(run.config), [*env_set, *env_overrides(args)])
         )
         saved = selection.saved_models(run, args.every)
         if not saved:
