@@ -18,6 +18,7 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -95,7 +96,8 @@ def main() -> None:
     }
     print(f"{args.algorithm}, batch {cfg.batch_size}, actor {cfg.actor_hidden}, critic "
           f"{cfg.critic_hidden}: {len(shapes)} matrix products, {flops / 1e6:.1f} MFLOP per "
-          f"update; torch {torch.__version__}")  # fmt: skip
+          f"update; torch {torch.__version__}, {torch.backends.cpu.get_cpu_capability()} "
+          f"kernels, MKL_CBWR={os.environ.get('MKL_CBWR')}")  # fmt: skip
     for threads in args.threads:
         torch.set_num_threads(threads)
         for fn in cases.values():

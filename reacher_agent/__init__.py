@@ -2,10 +2,18 @@
 
 import os
 
-# MKL's matrix products, bit for bit the same for any number of threads and any batch size
-# (Intel's "strict conditional numerical reproducibility"): the learner's thread count adapts
-# to the load (reacher_agent.threads) without changing results. Set before torch loads MKL; a
-# value the user set is kept.
-os.environ.setdefault("MKL_CBWR", "AUTO,STRICT")
+# The same seed gives the same curve on every x86-64 CPU with AVX2 (Haswell and later, with or
+# without AVX-512 or AMX), for any thread count. Set before torch loads; a value the user set is
+# kept. Measured in BENCHMARKS.md ("The same curve on every CPU").
+# - MKL_CBWR: MKL's matrix products run its AVX2 code path wherever they run ("conditional
+#   numerical reproducibility"), and STRICT makes them bit for bit the same for any number of
+#   threads and any batch size, row by row: the learner's thread count adapts to the load
+#   (reacher_agent.threads) without changing results. AUTO,STRICT (the best path of each CPU)
+#   makes updates about 20% faster on AVX-512 hosts, with curves that only repeat on the same
+#   kind of CPU.
+# - ATEN_CPU_CAPABILITY: torch's own vectorized kernels (activations, reductions, Adam) take
+#   their AVX2 versions on AVX-512 hosts too, so that they are the same code everywhere.
+os.environ.setdefault("MKL_CBWR", "AVX2,STRICT")
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
 
 __version__ = "0.1.0"

@@ -8,11 +8,11 @@ much of the CPUs this process may use the other processes are using (``/proc/sta
 this process's own CPU time), and sets torch's thread count to the cores left free (at least
 one, at most torch's default). Runs started side by side settle on sharing the cores.
 
-The thread count does not change results: ``reacher_agent`` sets ``MKL_CBWR=AUTO,STRICT``
+The thread count does not change results: ``reacher_agent`` sets ``MKL_CBWR=AVX2,STRICT``
 before torch loads, under which MKL's matrix products give the same bits for any number of
-threads (and for any batch size, row by row); the other operations of an update are
-elementwise or too small to be split. ``tests/test_cli.py`` checks that a run gives the same
-curve with 1 and 2 threads.
+threads (and for any batch size, row by row, and on any CPU with AVX2); the other operations
+of an update are elementwise or too small to be split. ``tests/test_cli.py`` checks that a run
+gives the same curve with 1 and 2 threads.
 
 Why not a library: no Python package adapts OpenMP thread counts to the load of other
 processes; the measurement is a few lines of ``/proc``.

@@ -274,8 +274,9 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
 # -- the curve as recorded: behaviour unchanged across refactorings ----------------------------
 
 GOLDEN = DATA / "golden_curve.json"
-# The instruction sets MKL and numpy pick their code paths by: the same seed gives the same
-# curve on the same kind of CPU (a different one may differ in the last bits, then everywhere).
+# reacher_agent fixes MKL's and torch's code paths to AVX2 (MKL_CBWR, ATEN_CPU_CAPABILITY): the
+# same seed gives the same curve on every CPU with AVX2, with or without AVX-512 or AMX. The
+# recording names the CPU it was made on, for the record only.
 ISA = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
        "avx512_bf16", "amx_tile")  # fmt: skip
 
@@ -316,8 +317,8 @@ def test_the_same_seed_gives_the_recorded_curve_bit_for_bit(tmp_path):
         recording = golden_run(tmp_path / "recording")
         GOLDEN.write_text(json.dumps({"cpu": cpu_features(), "run": recording}))
     recorded = json.loads(GOLDEN.read_text())
-    if recorded["cpu"] != cpu_features():
-        pytest.skip(f"recorded on a CPU with {recorded['cpu']}, this one has {cpu_features()}")
+    if not {"avx2", "fma"} <= set(cpu_features()):
+        pytest.skip(f"MKL's AVX2 code path needs AVX2 and FMA; this CPU has {cpu_features()}")
     run = golden_run(tmp_path)
     assert len(run["episodes"]) == 5 and [r["episode"] for r in run["rounds"]] == [2, 4]
     assert run == recorded["run"]

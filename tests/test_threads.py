@@ -24,9 +24,28 @@ def test_usable_cpus_are_the_affinity_set_at_most():
     assert 1 <= usable_cpus() <= len(os.sched_getaffinity(0))
 
 
-def test_mkl_gives_thread_count_independent_products():
-    # set by reacher_agent before torch loads (the governor relies on it)
-    assert os.environ["MKL_CBWR"] == "AUTO,STRICT"
+def test_the_code_paths_are_fixed_before_torch_loads():
+    # set by reacher_agent (the governor and the golden curve rely on them)
+    assert os.environ["MKL_CBWR"] == "AVX2,STRICT"
+    assert os.environ["ATEN_CPU_CAPABILITY"] == "avx2"
+    assert torch.backends.cpu.get_cpu_capability() == "AVX2"  # also on AVX-512 hosts
+
+
+def test_products_are_the_same_bits_for_any_thread_count_and_batch():
+    before = torch.get_num_threads()
+    generator = torch.Generator().manual_seed(0)
+    x = torch.randn(128, 37, generator=generator)
+    w1, w2 = torch.randn(37, 400, generator=generator), torch.randn(400, 300, generator=generator)
+    try:
+        results = []
+        for count in (1, 2):
+            torch.set_num_threads(count)
+            results.append(torch.relu(x @ w1) @ w2)
+            for rows in (1, 4, 15):  # a few arms acting: a row's bits do not depend on the rest
+                assert torch.equal((torch.relu(x[:rows] @ w1) @ w2), results[-1][:rows])
+    finally:
+        torch.set_num_threads(before)
+    assert torch.equal(results[0], results[1])
 
 
 def test_a_requested_count_is_fixed(monkeypatch):
