@@ -50,7 +50,7 @@ from reacher_agent.config import build_config, read_yaml
 from reacher_agent.paths import RunPaths
 from reacher_agent.selection import saved_models, select
 from reacher_agent.study import paired
-from reacher_agent.train import evaluate_models
+from reacher_agent.trained import evaluate_models
 
 MODEL = "Reacher.onnx"
 FINAL_SEED = EVAL_SEED  # reacher-eval's default, which the sweep's final_eval uses

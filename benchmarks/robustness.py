@@ -27,7 +27,7 @@ from reacher_agent.checkpoint import find_checkpoint
 from reacher_agent.cli import EVAL_SEED
 from reacher_agent.config import apply_overrides, build_config, read_yaml
 from reacher_agent.paths import RunPaths, list_checkpoints
-from reacher_agent.train import evaluate_checkpoint
+from reacher_agent.trained import evaluate_checkpoint
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 3.0, 4.0)
 

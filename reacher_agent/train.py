@@ -1,7 +1,7 @@
 """The composition root: builds the environment, learner, policy, replay, profiler and sinks of
 a run from its configuration, wires them into a :class:`~reacher_agent.trainer.Trainer`, and
-closes what it opened. ``reacher-eval``'s wiring is here too. The run folder's layout is
-:class:`~reacher_agent.paths.RunPaths`'.
+closes what it opened. What runs a trained policy (``reacher-eval``, ``-select``, ``-export``)
+is :mod:`reacher_agent.trained`. The run folder's layout is :class:`~reacher_agent.paths.RunPaths`'.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from reacher_agent import checkpoint as ckpt
@@ -23,19 +22,18 @@ from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
 from reacher_agent.ddpg import (
     ExplorationPolicy,
-    GreedyPolicy,
     Learner,
     NoiseSchedule,
     OUNoise,
     ReplayBuffer,
 )
-from reacher_agent.evaluation import CandidateRollouts, evaluate
+from reacher_agent.evaluation import CandidateRollouts
 from reacher_agent.loop import StoreAndLearn, UpdateSchedule
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
 from reacher_agent.metrics.jsonl import JsonlSink, read_records, truncate_lines
-from reacher_agent.onnx_model import OnnxPolicy, export_policy, learner_from_state
-from reacher_agent.paths import RunPaths, model_file_name
+from reacher_agent.onnx_model import export_policy
+from reacher_agent.paths import RunPaths
 from reacher_agent.run import RunError, Stream, rng
 from reacher_agent.threads import ThreadGovernor
 from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
@@ -43,7 +41,6 @@ from unity_env import make_env
 from unity_env.arms import ArmsEnv, UnityBuildError
 from unity_env.geometry import goal_radius
 from unity_env.multi import InSubprocess, MultiArmsEnv
-from unity_env.spec import BEHAVIOR_NAME
 
 
 def resolve_device(name: str) -> torch.device:
@@ -354,63 +351,3 @@ def _restore(trainer: Trainer, latest: Path, state: dict[str, Any], replay: Repl
             replay.load(replay_path)
         except ValueError as error:
             raise ckpt.CheckpointError(f"cannot resume: {error}") from None
-
-
-def _does_not_fit(checkpoint: Path, error: Exception) -> ckpt.CheckpointError:
-    run = RunPaths.of_checkpoint(checkpoint)
-    return ckpt.CheckpointError(
-        f"{checkpoint} does not fit the networks of {run.config} ({str(error).splitlines()[0]})"
-    )
-
-
-def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: int) -> np.ndarray:
-    """Per-arm returns ``[episodes, n_arms]`` of a checkpoint's deterministic policy."""
-    state = ckpt.load_checkpoint(checkpoint)
-    env = make_arms_env(config)
-    try:
-        device = resolve_device(config.ddpg.device)
-        learner = Learner(config.ddpg, env.obs_dim, env.act_dim, env.obs_scale, device, seed=0)
-        try:
-            learner.load_state_dict(state["learner"])
-        except (KeyError, RuntimeError) as error:
-            raise _does_not_fit(checkpoint, error) from None
-        return evaluate(env, GreedyPolicy(learner), episodes, seed)
-    finally:
-        env.close()
-
-
-def evaluate_model(config: Config, model: Path, episodes: int, seed: int) -> np.ndarray:
-    """Per-arm returns ``[episodes, n_arms]`` of an exported ``.onnx`` model, run by
-    onnxruntime on the environment of ``config``."""
-    return evaluate_models(config, [model], episodes, seed)[0]
-
-
-def evaluate_models(
-    config: Config, models: list[Path], episodes: int, seed: int
-) -> list[np.ndarray]:
-    """:func:`evaluate_model` of each model, on the same episodes (the same seeds) of one
-    environment (a build starts once)."""
-    env = make_arms_env(config)
-    try:
-        return [
-            evaluate(env, OnnxPolicy(model, env.obs_dim, env.act_dim), episodes, seed)
-            for model in models
-        ]
-    finally:
-        env.close()
-
-
-def export_checkpoint(
-    config: Config, checkpoint: Path, output: Path | None = None, folder: Path | None = None
-) -> Path:
-    """Write a checkpoint's policy as an ML-Agents model: at ``output``, or into ``folder``
-    (default: the checkpoint's), named after the behavior it was trained on (``Reacher.onnx``)."""
-    state = ckpt.load_checkpoint(checkpoint)
-    try:
-        learner = learner_from_state(config.ddpg, state["learner"])
-    except (KeyError, RuntimeError, ValueError) as error:
-        raise _does_not_fit(checkpoint, error) from None
-    if output is None:
-        behavior = state["trainer"].get("behavior_name") or BEHAVIOR_NAME  # format 1: none kept
-        output = Path(folder or checkpoint) / model_file_name(behavior)
-    return export_policy(learner, output)

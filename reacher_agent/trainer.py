@@ -2,7 +2,8 @@
 solved test, the reports, and carrying on after a crashed environment.
 
 Its collaborators are built elsewhere (``reacher_agent.train`` wires them) and passed in; it
-knows them by their faces only. Its state is the composition of theirs, as a torch module's is::
+knows them by their faces only (``reacher_agent.trainer_faces``). Its state is the composition
+of theirs, as a torch module's is::
 
     trainer = Trainer(env, learner, policy, learning, profiler, sinks, journal, checkpoints,
                       TrainSettings.from_config(config))
@@ -17,7 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -26,47 +27,15 @@ from reacher_agent.consensus import RoundResult
 from reacher_agent.loop import EpisodeResult, StoreAndLearn, run_episode
 from reacher_agent.metrics import MetricsSink
 from reacher_agent.run import episode_seed
+from reacher_agent.trainer_faces import (
+    CheckpointsFace,
+    ConditionsFace,
+    Journal,
+    LearnerFace,
+    PolicyFace,
+    ProfilerFace,
+)
 from unity_env.arms import ArmsEnv, EnvironmentCrashed, RestartBudget
-
-
-class Stateful(Protocol):
-    def state_dict(self) -> dict[str, Any]: ...
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
-
-
-class LearnerFace(Stateful, Protocol):
-    updates: int
-
-
-class PolicyFace(Stateful, Protocol):
-    def start_episode(self, episode: int, warming_up: bool) -> None: ...
-    def reset(self) -> None: ...
-    def __call__(self, obs: np.ndarray) -> np.ndarray: ...
-
-
-class ProfilerFace(Stateful, Protocol):
-    variant: str
-
-    def due(self, episode: int) -> bool: ...
-    def pending(self, episode: int) -> bool: ...
-    def run_round(self, episode: int) -> RoundResult: ...
-
-
-class ConditionsFace(Stateful, Protocol):
-    """The varying environment parameters (reacher_agent.conditions.EnvConditions)."""
-
-    def episode(self, episode: int) -> dict[str, float] | None: ...
-    def round(self, round_: int) -> dict[str, float] | None: ...
-    def observe(self, episode: int, score: float) -> list[dict[str, Any]]: ...
-    def lesson_numbers(self) -> dict[str, int]: ...
-
-
-class Journal(Protocol):
-    lines: int  # lines written to metrics.jsonl so far
-
-
-class CheckpointsFace(Protocol):
-    def save(self, episode: int, state: dict[str, Any]) -> Path: ...
 
 
 class TrainSettings(NamedTuple):

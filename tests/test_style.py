@@ -36,3 +36,13 @@ def test_dockerfile_passes_hadolint():
 def test_import_contracts_hold():
     result = run("lint-imports")
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_no_module_of_the_packages_is_over_400_lines():
+    sizes = {
+        str(path.relative_to(ROOT)): len(path.read_text().splitlines())
+        for package in ("reacher_agent", "unity_env")
+        for path in (ROOT / package).rglob("*.py")
+    }
+    assert len(sizes) > 40
+    assert {name: n for name, n in sizes.items() if n > 400} == {}

@@ -17,7 +17,7 @@ from ports import free_port
 
 from reacher_agent.config import ConfigError
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.sweep import load_sweep
+from reacher_agent.sweep_file import load_sweep
 
 BIN = Path(sys.executable).parent
 TINY = {

@@ -77,7 +77,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     from reacher_agent.checkpoint import CheckpointError, find_checkpoint
     from reacher_agent.onnx_model import ExportError
     from reacher_agent.paths import RunPaths
-    from reacher_agent.train import evaluate_checkpoint, evaluate_model
+    from reacher_agent.trained import evaluate_checkpoint, evaluate_model
     from unity_env.arms import EnvironmentCrashed, UnityBuildError
 
     rows = []

@@ -36,7 +36,7 @@ def export_main(argv: Sequence[str] | None = None) -> int:
     args = export_parser().parse_args(argv)
     from reacher_agent.checkpoint import STATE_FILE, CheckpointError, find_checkpoint
     from reacher_agent.onnx_model import ExportError, check_model
-    from reacher_agent.train import export_checkpoint
+    from reacher_agent.trained import export_checkpoint
 
     try:
         checkpoint, run = find_checkpoint(args.target)

@@ -65,7 +65,7 @@ def select_main(argv: Sequence[str] | None = None) -> int:
     from reacher_agent.onnx_model import ExportError
     from reacher_agent.paths import RunPaths
     from reacher_agent.run import held_by
-    from reacher_agent.train import evaluate_models
+    from reacher_agent.trained import evaluate_models
     from unity_env.arms import EnvironmentCrashed, UnityBuildError
 
     run = RunPaths(args.run)
