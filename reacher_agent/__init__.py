@@ -8,9 +8,9 @@ import os
 # - MKL_CBWR: MKL's matrix products run its AVX2 code path wherever they run ("conditional
 #   numerical reproducibility"), and STRICT makes them bit for bit the same for any number of
 #   threads and any batch size, row by row: the learner's thread count adapts to the load
-#   (reacher_agent.threads) without changing results. AUTO,STRICT (the best path of each CPU)
-#   makes updates about 20% faster on AVX-512 hosts, with curves that only repeat on the same
-#   kind of CPU.
+#   (reacher_agent.threads) without changing results. AUTO,STRICT (each CPU's best path)
+#   saves about a fifth of an update's time on AVX-512 hosts, with curves that only repeat on
+#   the same kind of CPU; COMPATIBLE (SSE2) repeats on AMD CPUs too, at 2.4x the time.
 # - ATEN_CPU_CAPABILITY: torch's own vectorized kernels (activations, reductions, Adam) take
 #   their AVX2 versions on AVX-512 hosts too, so that they are the same code everywhere.
 os.environ.setdefault("MKL_CBWR", "AVX2,STRICT")
