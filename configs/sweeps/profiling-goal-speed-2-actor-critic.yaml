@@ -1,7 +1,9 @@
 # Issue 26, the rewind hypothesis: three_points at goal_speed 2 with rounds that decide the
-# critic and both target networks too (scope: actor_critic), so a round that keeps `old` does not
-# put an old actor under a critic that went on learning. Paired by seed with vanilla and
-# three_points (scope: actor) of profiling-goal-speed-2.yaml, made by the same code.
+# critic too (scope: actor_critic), so a round that keeps `old` does not put an old actor under a
+# critic that went on learning (the target networks are not replaced: they track the replaced
+# networks with tau). Paired by seed with vanilla and three_points (scope: actor) of
+# profiling-goal-speed-2.yaml, made by the same code. Results: BENCHMARKS.md, "What would steady
+# the curve?" (no steadier curve; the episode after an `old` round drops by about 16 points).
 #
 #   reacher-sweep configs/sweeps/profiling-goal-speed-2-actor-critic.yaml --results-dir benchmarks/study
 name: profiling-goal-speed-2-actor-critic
