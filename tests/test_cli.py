@@ -25,9 +25,10 @@ FAST = [
 ]  # fmt: skip
 
 
-def train(tmp_path, *args, check=True):
+def train(tmp_path, *args, check=True, env=None):
     cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST, *args]
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    env = {**os.environ, **env} if env else None
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     if check:
         assert result.returncode == 0, result.stderr
     return result
@@ -261,7 +262,10 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
               "--set", "ddpg.actor_hidden=[400,300]",
               "--set", "ddpg.critic_hidden=[400,300]"]  # fmt: skip
     train(tmp_path, "--run-id", "one", *common, "--set", "train.torch_threads=1")
-    train(tmp_path, "--run-id", "two", *common, "--set", "train.torch_threads=2")
+    # Two fixed threads beside the suite's other tests (pytest-xdist) would spin for cores they
+    # don't get (reacher_agent.threads); sleeping threads compute the same bits, without that.
+    train(tmp_path, "--run-id", "two", *common, "--set", "train.torch_threads=2",
+          env={"OMP_WAIT_POLICY": "PASSIVE"})  # fmt: skip
     assert curve(tmp_path / "one") == curve(tmp_path / "two")
     assert [r["torch_threads"] for r in records(tmp_path / "two")] == [2, 2, 2]
     rounds = [
