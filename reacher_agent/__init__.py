@@ -2,9 +2,10 @@
 
 import os
 
-# The same seed gives the same curve on every x86-64 CPU with AVX2 (Haswell and later, with or
-# without AVX-512 or AMX), for any thread count. Set before torch loads; a value the user set is
-# kept. Measured in BENCHMARKS.md ("The same curve on every CPU").
+# The same seed gives the same curve on every Intel x86-64 CPU with AVX2 (Haswell and later,
+# with or without AVX-512 or AMX), for any thread count (AMD: MKL_CBWR=COMPATIBLE, below). Set
+# before torch loads; a value the user set is kept. Measured in BENCHMARKS.md ("The same curve
+# on every CPU").
 # - MKL_CBWR: MKL's matrix products run its AVX2 code path wherever they run ("conditional
 #   numerical reproducibility"), and STRICT makes them bit for bit the same for any number of
 #   threads and any batch size, row by row: the learner's thread count adapts to the load

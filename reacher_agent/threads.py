@@ -10,7 +10,7 @@ one, at most torch's default). Runs started side by side settle on sharing the c
 
 The thread count does not change results: ``reacher_agent`` sets ``MKL_CBWR=AVX2,STRICT``
 before torch loads, under which MKL's matrix products give the same bits for any number of
-threads (and for any batch size, row by row, and on any CPU with AVX2); the other operations
+threads (and for any batch size, row by row, and on any Intel CPU with AVX2); the other operations
 of an update are elementwise or too small to be split. ``tests/test_cli.py`` checks that a run
 gives the same curve with 1 and 2 threads.
 

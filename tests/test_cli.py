@@ -279,7 +279,7 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
 
 GOLDEN = DATA / "golden_curve.json"
 # reacher_agent fixes MKL's and torch's code paths to AVX2 (MKL_CBWR, ATEN_CPU_CAPABILITY): the
-# same seed gives the same curve on every CPU with AVX2, with or without AVX-512 or AMX. The
+# same seed gives the same curve on every Intel CPU with AVX2, with or without AVX-512 or AMX. The
 # recording names the CPU it was made on, for the record only.
 ISA = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
        "avx512_bf16", "amx_tile")  # fmt: skip
