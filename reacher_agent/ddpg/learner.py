@@ -103,7 +103,9 @@ class Learner:
                     -cfg.target_noise_clip, cfg.target_noise_clip
                 )
                 next_action = (next_action + noise).clamp(-1.0, 1.0)
-            next_q = torch.stack([q(next_obs, next_action) for q in self.target_critics]).amin(0)
+            next_q = self.target_critics[0](next_obs, next_action)
+            if self.td3:  # the smaller of the twin targets
+                next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
             # a truncated transition has terminated = 0: its target bootstraps
             q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
 

@@ -18,7 +18,7 @@ def mlp(sizes: Sequence[int]) -> nn.Sequential:
     for i, (n_in, n_out) in enumerate(itertools.pairwise(sizes)):
         layers.append(nn.Linear(n_in, n_out))
         if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
+            layers.append(nn.ReLU(inplace=True))  # no copy: the layer's output is not kept
     last = layers[-1]
     assert isinstance(last, nn.Linear)
     nn.init.uniform_(last.weight, -FINAL_LAYER_INIT, FINAL_LAYER_INIT)
