@@ -153,6 +153,9 @@ class TrainConfig(_Section):
     # 0: adapt to the load, one thread per core that other processes leave free (at most
     # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
     torch_threads: NonNegativeInt = 0
+    # step the environment while the learner makes the updates due after the decision before
+    # (one update of policy lag; the same seed still gives the same curve): README, "Pipelining"
+    pipeline: bool = False
     # a run id (in the same results folder) or a run folder: the networks start from its last
     # checkpoint, as mlagents-learn --initialize-from; the rest of the run starts fresh
     initialize_from: str | None = None

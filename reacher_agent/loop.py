@@ -6,14 +6,24 @@ decision's transitions to ``learning``, which is one of two explicit kinds:
 - :class:`StoreOnly`: the transitions go into the replay and nothing learns (reward
   profiling's evaluation rollouts: the paper reuses its check samples for training);
 - :class:`StoreAndLearn`: they go into the replay, and the learner updates on schedule.
+
+Pipelined (``train.pipeline``), the environment, in a process of its own, steps decision t+1
+while the updates due after decision t run, with the actions the actor chose before those
+updates: one update of policy lag, as ``mlagents-learn``'s threaded trainers and
+asynchronous actor-learner designs have. It is a schedule, not a race: which parameters act
+at each decision and which transitions each update may sample are fixed (the replay holds
+exactly what it holds without the pipeline), so a seed still gives one curve. Every decision
+waits for its step and its updates; an episode ends with its last updates done, so what
+happens between episodes (profiling rounds, checkpoints) sees the same state either way.
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -81,10 +91,17 @@ class StoreAndLearn:
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
 
     def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
+        return self.learn(self.store(obs, actions, step))
+
+    def store(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> int:
+        """Store one decision's transitions; the number of updates now due."""
         self.replay.add(obs, actions, step.reward, step.obs, step.terminated)
         self.learner.observe(step.obs)
         self.decisions_done += 1
-        due = self.schedule.updates_due(self.decisions_done, len(self.replay))
+        return self.schedule.updates_due(self.decisions_done, len(self.replay))
+
+    def learn(self, due: int) -> list[dict]:
+        """Make ``due`` updates; their losses."""
         losses = []
         for _ in range(due):
             batch = self.replay.sample(self.schedule.batch_size, self.rng)
@@ -99,6 +116,15 @@ class StoreAndLearn:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.rng.bit_generator.state = state["rng"]
         self.decisions_done = int(state["decisions_done"])
+
+
+@runtime_checkable
+class StepsApart(ArmsEnv, Protocol):
+    """An environment whose step is sent and collected in two calls
+    (:class:`unity_env.multi.MultiArmsEnv`: environments in processes of their own)."""
+
+    def step_async(self, actions: np.ndarray) -> None: ...
+    def step_wait(self) -> ArmStep: ...
 
 
 @dataclass
@@ -121,19 +147,25 @@ def run_episode(
     learning: StoreOnly | StoreAndLearn | None = None,
     on_step: Callable[[np.ndarray], None] | None = None,
     options: Mapping[str, float] | None = None,
+    pipelined: bool = False,
 ) -> EpisodeResult:
     """Play one episode of every arm; with ``learning``, store (and learn) as it goes.
 
     ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it);
-    ``options`` sets environment parameters for this episode (``env.reset``'s).
+    ``options`` sets environment parameters for this episode (``env.reset``'s); ``pipelined``
+    (with :class:`StoreAndLearn`, and an environment that :class:`StepsApart`), each
+    decision's step runs while the updates due after the decision before it are made (the
+    module's docstring has the schedule).
     """
+    if pipelined and isinstance(learning, StoreAndLearn):
+        assert isinstance(env, StepsApart), "a pipelined episode needs step_async/step_wait"
+        return _run_pipelined_episode(env, policy, seed, learning, on_step, options)
     clock = time.perf_counter
     obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
     policy.reset()
     scores = np.zeros(env.num_arms)
     result = EpisodeResult(scores=scores, decisions=0)
-    loss_sums: dict[str, float] = {}
-    loss_counts: dict[str, int] = {}
+    losses: list[dict] = []
     while True:
         t0 = clock()
         actions = policy(obs)
@@ -148,17 +180,77 @@ def run_episode(
             on_step(step.obs)
 
         if learning is not None:
-            losses = learning.record(obs, actions, step)
-            for update in losses:
-                for key, value in update.items():
-                    loss_sums[key] = loss_sums.get(key, 0.0) + value
-                    loss_counts[key] = loss_counts.get(key, 0) + 1
-            result.updates += len(losses)
+            losses += learning.record(obs, actions, step)
             if isinstance(learning, StoreAndLearn):
                 result.learn_time += clock() - t2
 
         if (step.terminated | step.truncated).all():
             break
         obs = step.obs
-    result.losses = {key: loss_sums[key] / loss_counts[key] for key in loss_sums}
+    result.updates = len(losses)
+    result.losses = _mean_losses(losses)
     return result
+
+
+def _run_pipelined_episode(
+    env: StepsApart,
+    policy: Policy,
+    seed: int | None,
+    learning: StoreAndLearn,
+    on_step: Callable[[np.ndarray], None] | None,
+    options: Mapping[str, float] | None,
+) -> EpisodeResult:
+    """:func:`run_episode` with each step beside the updates due before it. ``env_time`` is
+    then the time spent sending actions and waiting for the answer after the updates."""
+    clock = time.perf_counter
+    obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
+    policy.reset()
+    scores = np.zeros(env.num_arms)
+    result = EpisodeResult(scores=scores, decisions=0)
+    losses: list[dict] = []
+    due = 0  # updates due after the decision before, not made yet
+    while True:
+        t0 = clock()
+        actions = policy(obs)  # the actor before the updates due
+        t1 = clock()
+        env.step_async(actions)
+        t2 = clock()
+        try:
+            losses += learning.learn(due)
+        except BaseException:  # a stop signal: collect the step first, its result is not kept
+            with contextlib.suppress(Exception):
+                env.step_wait()
+            raise
+        t3 = clock()
+        step = env.step_wait()
+        t4 = clock()
+        result.act_time += t1 - t0
+        result.env_time += (t2 - t1) + (t4 - t3)
+        result.learn_time += t3 - t2
+        result.decisions += 1
+        scores += step.reward
+        if on_step is not None:
+            on_step(step.obs)
+        t5 = clock()
+        due = learning.store(obs, actions, step)
+        result.learn_time += clock() - t5
+        if (step.terminated | step.truncated).all():
+            break
+        obs = step.obs
+    t4 = clock()
+    losses += learning.learn(due)  # the episode ends with all its updates made
+    result.learn_time += clock() - t4
+    result.updates = len(losses)
+    result.losses = _mean_losses(losses)
+    return result
+
+
+def _mean_losses(losses: list[dict]) -> dict[str, float]:
+    """Each loss's mean over the updates that report it (TD3's actor loss: the delayed ones)."""
+    sums: dict[str, float] = {}
+    counts: dict[str, int] = {}
+    for update in losses:
+        for key, value in update.items():
+            sums[key] = sums.get(key, 0.0) + value
+            counts[key] = counts.get(key, 0) + 1
+    return {key: sums[key] / counts[key] for key in sums}

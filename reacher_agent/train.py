@@ -54,16 +54,16 @@ def resolve_device(name: str) -> torch.device:
 
 def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
     """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
-    process of its own (builds at worker ids ``worker_id`` on); a Unity build writes its log
-    into ``log_folder``."""
+    process of its own (builds at worker ids ``worker_id`` on; one too when pipelined, so that
+    it steps beside the learner); a Unity build writes its log into ``log_folder``."""
     e = config.env
-    if e.num_envs == 1:
+    if e.num_envs == 1 and not config.train.pipeline:
         kind, kwargs = env_spec(config, 0, log_folder)
         return make_env(kind, **kwargs).arms
+    kind = "build" if e.kind == "unity" else "stand-in"
     names = [
-        f"build {k + 1} of {e.num_envs} (worker id {e.unity.worker_id + k})"
-        if e.kind == "unity"
-        else f"stand-in {k + 1} of {e.num_envs}"
+        (f"{kind} {k + 1} of {e.num_envs}" if e.num_envs > 1 else f"the {kind}")
+        + (f" (worker id {e.unity.worker_id + k})" if e.kind == "unity" else "")
         for k in range(e.num_envs)
     ]
     # started side by side: a Unity build takes seconds to start

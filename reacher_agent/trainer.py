@@ -50,6 +50,7 @@ class TrainSettings(NamedTuple):
     max_restarts: int  # a crashed environment is restarted this often per run
     frames_every: int | None  # decisions between drawn frames (None: no frames)
     draw_every: int  # the first episode and every this many after it are drawn
+    pipeline: bool = False  # the environment steps while the learner learns
 
     @classmethod
     def from_config(cls, config: Config) -> TrainSettings:
@@ -64,6 +65,7 @@ class TrainSettings(NamedTuple):
             max_restarts=config.env.unity.max_restarts,
             frames_every=None if config.rerun.mode == "off" else config.rerun.frames_every,
             draw_every=config.profiling.every_episodes,
+            pipeline=t.pipeline,
         )
 
 
@@ -177,6 +179,7 @@ class Trainer:
                     self.learning,
                     on_step=self._frames(episode, params),
                     options=params,
+                    pipelined=self.settings.pipeline,
                 )
                 break
             except EnvironmentCrashed as error:

@@ -1,15 +1,17 @@
 """The episode loop moves data between env, policy, replay and learner, on schedule."""
 
 import numpy as np
+import pytest
 
 from reacher_agent.ddpg.replay import ReplayBuffer
 from reacher_agent.loop import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
-from unity_env.arms import ArmStep
+from unity_env.arms import ArmStep, EnvironmentCrashed
 
 
 class CountingEnv:
     """Test double: 3 arms, 2-d observations that count the decisions; ends after 5."""
 
+    behavior_name = "Counting?team=0"
     agent_ids = ("a", "b", "c")
     obs_dim, act_dim = 2, 1
     obs_scale = np.ones(2, dtype=np.float32)
@@ -27,6 +29,9 @@ class CountingEnv:
         reward = np.array([0.01, 0.02, 0.03], dtype=np.float32)
         done = np.full(3, self.t == 5)
         return ArmStep(obs, reward, np.zeros(3, bool), done)
+
+    def close(self):
+        pass
 
 
 class ConstantPolicy:
@@ -119,3 +124,88 @@ def test_learning_state_round_trip():
     second = make()
     second.load_state_dict(first.state_dict())
     assert second.decisions_done == 17 and second.rng.random() == first.rng.random()
+
+
+# -- pipelined: each step beside the updates due after the decision before ------------------
+
+
+class LaggingPolicy:
+    """Records how many updates the learner had made when each action was chosen."""
+
+    def __init__(self, learner):
+        self.learner, self.seen_updates = learner, []
+
+    def reset(self):
+        pass
+
+    def __call__(self, obs):
+        self.seen_updates.append(len(self.learner.batches))
+        return np.full((len(obs), 1), 0.5, dtype=np.float32)
+
+
+def pipelined_setup(every=1):
+    from unity_env.multi import InProcess, MultiArmsEnv
+
+    env = MultiArmsEnv([InProcess(CountingEnv())])
+    learner = RecordingLearner()
+    learning = StoreAndLearn(
+        learner, ReplayBuffer(100, 2, 1),
+        UpdateSchedule(every=every, gradient_steps=1, learning_starts=3, batch_size=4),
+        np.random.default_rng(0),
+    )  # fmt: skip
+    return env, learner, learning
+
+
+def play(pipelined):
+    """(updates made before each action, updates, the replay's size at each update, its size
+    at the end) of one episode."""
+    env, learner, learning = pipelined_setup()
+    policy = LaggingPolicy(learner)
+    sizes, update = [], learner.update
+
+    def sized_update(batch):
+        sizes.append(len(learning.replay))
+        return update(batch)
+
+    learner.update = sized_update
+    result = run_episode(env, policy, seed=0, learning=learning, pipelined=pipelined)
+    assert result.losses == {"critic_loss": 1.0, "q": 2.0}
+    return policy.seen_updates, result.updates, sizes, len(learning.replay)
+
+
+def test_pipelined_episode_acts_one_update_behind_and_learns_from_the_same_replay():
+    plain, pipelined = play(False), play(True)
+    # unpipelined, decision t acts after the update due after t - 1; pipelined, before it
+    assert plain[0] == [0, 1, 2, 3, 4] and pipelined[0] == [0, 0, 1, 2, 3]
+    # the same updates, on the same data: one per decision, the last at the episode's end
+    assert plain[1:] == pipelined[1:] == (5, [3, 6, 9, 12, 15], 15)
+
+
+def test_a_stop_in_the_middle_of_pipelined_updates_collects_the_step_first():
+    env, learner, learning = pipelined_setup()
+
+    def stop(batch):
+        raise KeyboardInterrupt
+
+    learner.update = stop
+    with pytest.raises(KeyboardInterrupt):
+        run_episode(env, ConstantPolicy(), seed=0, learning=learning, pipelined=True)
+    assert env._stepping is None  # the step was collected: the environment can go on
+    env.reset(seed=1)
+    env.step(np.zeros((3, 1), dtype=np.float32))
+
+
+def test_a_crash_in_a_pipelined_step_is_raised_after_the_updates():
+    env, learner, learning = pipelined_setup()
+    inner = env.workers[0].env
+    step = inner.step
+
+    def crash_at_3(actions):
+        if inner.t == 2:
+            raise EnvironmentCrashed("gone")
+        return step(actions)
+
+    inner.step = crash_at_3
+    with pytest.raises(EnvironmentCrashed, match="gone"):
+        run_episode(env, ConstantPolicy(), seed=0, learning=learning, pipelined=True)
+    assert len(learner.batches) == 2  # the updates due after decision 2 were made meanwhile

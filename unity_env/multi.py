@@ -171,12 +171,14 @@ class MultiArmsEnv:
                 )
         self.behavior_name = first.behavior_name
         self.obs_dim, self.act_dim, self.obs_scale = first.obs_dim, first.act_dim, first.obs_scale
-        self.agent_ids = tuple(
-            f"{agent}?env={i}" for i, w in enumerate(self.workers) for agent in w.agent_ids
-        )
+        self.agent_ids = (  # one environment keeps its own names
+            first.agent_ids if len(self.workers) == 1 else tuple(
+                f"{agent}?env={i}" for i, w in enumerate(self.workers) for agent in w.agent_ids)
+        )  # fmt: skip
         bounds = np.cumsum([0, *(len(w.agent_ids) for w in self.workers)])
         self._rows = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
         self.crashed: set[int] = set()
+        self._stepping: list[bool] | None = None  # sent by step_async, not yet collected
 
     @property
     def num_arms(self) -> int:
@@ -186,6 +188,10 @@ class MultiArmsEnv:
         """``method`` on every environment at once: every call sent, then every answer
         collected. A crash marks its environment; it is raised after all have answered,
         naming the environment."""
+        return self._receive_all(self._send_all(method, args_of))
+
+    def _send_all(self, method: str, args_of) -> list[bool]:
+        """Send ``method`` to every environment; which of them took it."""
         sent = []
         for i, w in enumerate(self.workers):
             try:
@@ -194,6 +200,9 @@ class MultiArmsEnv:
             except EnvironmentCrashed:
                 self.crashed.add(i)
                 sent.append(False)
+        return sent
+
+    def _receive_all(self, sent: list[bool]) -> list[Any]:
         results, crash = [], None
         for i, w in enumerate(self.workers):
             try:
@@ -214,8 +223,23 @@ class MultiArmsEnv:
         return np.concatenate(self._all("reset", lambda i: (env_seed(seed, i), options)))
 
     def step(self, actions: np.ndarray) -> ArmStep:
+        self.step_async(actions)
+        return self.step_wait()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Send every environment its actions and return at once (as Gymnasium's vector
+        environments do): the caller computes while they step; :meth:`step_wait` collects."""
+        if self._stepping is not None:
+            raise RuntimeError("step_async() again before step_wait()")
         actions = np.asarray(actions)
-        steps = self._all("step", lambda i: (actions[self._rows[i]],))
+        self._stepping = self._send_all("step", lambda i: (actions[self._rows[i]],))
+
+    def step_wait(self) -> ArmStep:
+        """The step :meth:`step_async` started (a crash is raised here)."""
+        if self._stepping is None:
+            raise RuntimeError("step_wait() without step_async()")
+        sent, self._stepping = self._stepping, None
+        steps = self._receive_all(sent)
         return ArmStep(*(np.concatenate(parts) for parts in zip(*steps, strict=True)))
 
     def restart(self) -> str | None:
