@@ -6,8 +6,8 @@
 #   reacher-sweep summarize benchmarks/study/pipeline --against pipeline=false --per-seed
 name: pipeline
 grid:
-  train.pipeline: [false, true]
   train.seed: [0, 1, 2, 3, 4]
+  train.pipeline: [false, true]
 trial:
   episodes: 300
   cpus: 1
