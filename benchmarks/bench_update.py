@@ -10,9 +10,16 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 - ``sample + update``: what ``StoreAndLearn`` does per gradient step: a batch drawn from a
   filled replay buffer, then ``Learner.update``;
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
+- ``explicit``: (DDPG) the update's gradients written out by hand on the learner's own
+  weights and the batch, as the data flows (forward, ReLU masks, backward), without autograd,
+  the optimizer's step or the soft update: what is left of an update without them;
 - ``GEMM floor``: the update's matrix products alone, as plain ``torch.mm`` into preallocated
   outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
   of the critic and actor losses; TD3 adds a second critic's).
+
+``update / explicit`` is then what autograd, Adam and the bookkeeping cost; ``explicit /
+floor`` what the products cost more, and the work between them, in a chain of dependent
+products on fresh data than repeated on data in cache.
 """
 
 from __future__ import annotations
@@ -56,6 +63,59 @@ def gemm_shapes(cfg: DDPGConfig, obs: int, act: int, td3: bool) -> list[tuple[in
     return shapes
 
 
+def mlp_forward(weights, x: torch.Tensor) -> list[torch.Tensor]:
+    """Every layer's output, ``x`` first (ReLU between layers, none after the last)."""
+    outputs = [x]
+    for i, (w, b) in enumerate(weights):
+        y = torch.addmm(b, outputs[-1], w.t())
+        outputs.append(y.relu_() if i < len(weights) - 1 else y)
+    return outputs
+
+
+def mlp_backward(weights, outputs, grad, weight_grads: bool = True):
+    """The gradient at the input of the first layer, and each layer's weight and bias
+    gradients (the products autograd makes)."""
+    grads = []
+    for i in reversed(range(len(weights))):
+        if i < len(weights) - 1:
+            grad = grad * (outputs[i + 1] > 0)
+        if weight_grads:
+            grads.append((grad.t().mm(outputs[i]), grad.sum(0)))
+        if i > 0 or not weight_grads:
+            grad = grad.mm(weights[i][0])
+    return grad, grads
+
+
+def explicit_gradients(learner: Learner, batch, cfg: DDPGConfig):
+    """DDPG's critic and actor gradients by hand (see the module's docstring), each network's
+    ``(weight, bias)`` pairs from its last layer to its first."""
+
+    def layers(net):
+        return [(m.weight.detach(), m.bias.detach()) for m in net.net
+                if isinstance(m, torch.nn.Linear)]  # fmt: skip
+
+    actor, critic = layers(learner.actor), layers(learner.critics[0])
+    target_actor, target_critic = layers(learner.target_actor), layers(learner.target_critics[0])
+    obs = learner.normalizer(torch.as_tensor(batch.obs))
+    next_obs = learner.normalizer(torch.as_tensor(batch.next_obs))
+    action, n = torch.as_tensor(batch.action), len(batch.obs)
+    with torch.no_grad():
+        next_action = mlp_forward(target_actor, next_obs)[-1].tanh()
+        next_q = mlp_forward(target_critic, torch.cat([next_obs, next_action], 1))[-1]
+        reward = torch.as_tensor(batch.reward)[:, None] * cfg.reward_scale
+        q_target = reward + cfg.gamma * (1.0 - torch.as_tensor(batch.terminated)[:, None]) * next_q
+        outputs = mlp_forward(critic, torch.cat([obs, action], 1))
+        _, critic_grads = mlp_backward(critic, outputs, (2.0 / n) * (outputs[-1] - q_target))
+        actor_outputs = mlp_forward(actor, obs)
+        new_action = actor_outputs[-1].tanh()
+        outputs = mlp_forward(critic, torch.cat([obs, new_action], 1))
+        grad, _ = mlp_backward(critic, outputs, torch.full((n, 1), -1.0 / n), weight_grads=False)
+        _, actor_grads = mlp_backward(
+            actor, actor_outputs, grad[:, obs.shape[1] :] * (1 - new_action**2)
+        )
+    return critic_grads, actor_grads
+
+
 def timed(fn, steps: int) -> float:
     started = time.perf_counter()
     for _ in range(steps):
@@ -92,8 +152,10 @@ def main() -> None:
     cases = {
         "sample + update": lambda: learner.update(replay.sample(cfg.batch_size, rng)),
         "update": lambda: learner.update(batch),
+        **({} if cfg.algorithm == "td3" else
+           {"explicit": lambda: explicit_gradients(learner, batch, cfg)}),
         "GEMM floor": floor,
-    }
+    }  # fmt: skip
     print(f"{args.algorithm}, batch {cfg.batch_size}, actor {cfg.actor_hidden}, critic "
           f"{cfg.critic_hidden}: {len(shapes)} matrix products, {flops / 1e6:.1f} MFLOP per "
           f"update; torch {torch.__version__}, {torch.backends.cpu.get_cpu_capability()} "
@@ -110,8 +172,11 @@ def main() -> None:
         gflops = flops / medians["GEMM floor"] / 1e9
         print(f"{threads} thread{'s' if threads > 1 else ''}: " + ", ".join(
             f"{name} {ms * 1e3:.2f} ms" for name, ms in medians.items())
-            + f"; update / floor {medians['update'] / medians['GEMM floor']:.2f}x; "
-            f"floor {gflops:.1f} GFLOP/s")  # fmt: skip
+            + f"; update / floor {medians['update'] / medians['GEMM floor']:.2f}x"
+            + (f", update / explicit {medians['update'] / medians['explicit']:.2f}x, "
+               f"explicit / floor {medians['explicit'] / medians['GEMM floor']:.2f}x"
+               if "explicit" in medians else "")
+            + f"; floor {gflops:.1f} GFLOP/s")  # fmt: skip
 
 
 if __name__ == "__main__":
