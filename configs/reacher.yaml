@@ -59,7 +59,7 @@ train:
   solved_score: 30.0
   solved_window: 100
   torch_threads: 0       # 0: one per free core, adapting to the load; N: fixed
-  pipeline: false        # step the environment while the learner learns (README, "Pipelining")
+  pipeline: auto         # step the env while the learner learns; auto: builds, --num-envs > 1
   initialize_from: null  # a run id or folder: the networks start from its last checkpoint
   resume: false          # false | true | auto (as --resume, --resume auto; the flag wins)
 

@@ -154,8 +154,9 @@ class TrainConfig(_Section):
     # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
     torch_threads: NonNegativeInt = 0
     # step the environment while the learner makes the updates due after the decision before
-    # (one update of policy lag; the same seed still gives the same curve): README, "Pipelining"
-    pipeline: bool = False
+    # (one update of policy lag; the same seed still gives the same curve). auto: where the
+    # environment runs in processes of its own anyway (a Unity build, --num-envs above 1)
+    pipeline: bool | Literal["auto"] = "auto"
     # a run id (in the same results folder) or a run folder: the networks start from its last
     # checkpoint, as mlagents-learn --initialize-from; the rest of the run starts fresh
     initialize_from: str | None = None
@@ -164,9 +165,9 @@ class TrainConfig(_Section):
     # --force); true: continue (--resume); auto: continue if it can, else start (--resume auto)
     resume: bool | Literal["auto"] = False
 
-    @field_validator("resume", mode="before")
+    @field_validator("resume", "pipeline", mode="before")
     @classmethod
-    def _resume_mode(cls, value: Any) -> Any:
+    def _true_false_or_auto(cls, value: Any) -> Any:
         if isinstance(value, bool) or value == "auto":
             return value
         raise ValueError("must be true, false or auto")
@@ -256,6 +257,14 @@ class Config(_Section):
 
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")
+
+    @property
+    def pipelined(self) -> bool:
+        """``train.pipeline``, with auto resolved: on where the environment runs in processes of
+        its own anyway (a Unity build, ``env.num_envs`` above 1), off for one stand-in."""
+        if self.train.pipeline == "auto":
+            return self.env.kind == "unity" or self.env.num_envs > 1
+        return self.train.pipeline
 
 
 # names of the forms a value can take (mix_lambda's, env.params'), not keys

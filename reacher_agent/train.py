@@ -57,7 +57,7 @@ def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
     process of its own (builds at worker ids ``worker_id`` on; one too when pipelined, so that
     it steps beside the learner); a Unity build writes its log into ``log_folder``."""
     e = config.env
-    if e.num_envs == 1 and not config.train.pipeline:
+    if e.num_envs == 1 and not config.pipelined:
         kind, kwargs = env_spec(config, 0, log_folder)
         return make_env(kind, **kwargs).arms
     kind = "build" if e.kind == "unity" else "stand-in"

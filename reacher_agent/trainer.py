@@ -65,7 +65,7 @@ class TrainSettings(NamedTuple):
             max_restarts=config.env.unity.max_restarts,
             frames_every=None if config.rerun.mode == "off" else config.rerun.frames_every,
             draw_every=config.profiling.every_episodes,
-            pipeline=t.pipeline,
+            pipeline=config.pipelined,
         )
 
 

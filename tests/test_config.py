@@ -126,3 +126,26 @@ def test_resolved_config_round_trips_through_yaml(tmp_path):
 def test_a_bare_yaml_off_means_off():
     assert build_config({"rerun": {"mode": False}}).rerun.mode == "off"
     assert build_config(apply_overrides({}, ["rerun.mode=off"])).rerun.mode == "off"
+
+
+@pytest.mark.parametrize(
+    ("env", "pipeline", "pipelined"),
+    [
+        ({}, "auto", False),  # one stand-in, in the learner's process
+        ({"kind": "unity"}, "auto", True),  # a build: its client in a process of its own
+        ({"num_envs": 2}, "auto", True),
+        ({}, True, True),
+        ({"kind": "unity"}, False, False),
+    ],
+)
+def test_pipeline_auto_is_on_where_the_environment_has_processes_of_its_own(
+    env, pipeline, pipelined
+):
+    config = build_config({"env": env, "train": {"pipeline": pipeline}})
+    assert config.pipelined is pipelined
+
+
+def test_pipeline_takes_true_false_or_auto():
+    assert Config().train.pipeline == "auto"
+    with pytest.raises(ConfigError, match="train.pipeline: must be true, false or auto"):
+        build_config({"train": {"pipeline": "sometimes"}})
