@@ -52,12 +52,14 @@ def resolve_device(name: str) -> torch.device:
     return device
 
 
-def make_arms_env(config: Config, log_folder: Path | None = None) -> ArmsEnv:
+def make_arms_env(
+    config: Config, log_folder: Path | None = None, pipelined: bool = False
+) -> ArmsEnv:
     """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
-    process of its own (builds at worker ids ``worker_id`` on; one too when pipelined, so that
-    it steps beside the learner); a Unity build writes its log into ``log_folder``."""
+    process of its own (builds at worker ids ``worker_id`` on; one too when ``pipelined``, so
+    that it steps beside the learner); a Unity build writes its log into ``log_folder``."""
     e = config.env
-    if e.num_envs == 1 and not config.pipelined:
+    if e.num_envs == 1 and not pipelined:
         kind, kwargs = env_spec(config, 0, log_folder)
         return make_env(kind, **kwargs).arms
     kind = "build" if e.kind == "unity" else "stand-in"
@@ -198,7 +200,7 @@ def train(
     device = resolve_device(config.ddpg.device)
     seed, d = config.train.seed, config.ddpg
 
-    env = make_arms_env(config, log_folder=paths.logs)
+    env = make_arms_env(config, log_folder=paths.logs, pipelined=config.pipelined)
     sinks: Sinks | None = None
     try:
         learner = Learner(d, env.obs_dim, env.act_dim, env.obs_scale, device, seed)
