@@ -242,14 +242,18 @@ def _round(value: float | None) -> float | None:
 
 
 def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, dict[str, Any]]:
-    """Paired differences (run minus baseline, the same seed) of the final return, the worst
-    drop after reaching the solved score and the episodes below it, and the final policy's
-    return."""
+    """Paired differences (run minus baseline, the same seed) of the final return, the episode
+    at which the run was solved, the worst drop after reaching the solved score and the
+    episodes below it, and the final policy's return."""
     by_seed = {r.seed: r for r in base}
     pairs = [(r, by_seed[r.seed]) for r in runs if r.seed in by_seed]
 
     def final(r: RunRecord) -> float:
         return float(r.scores[-10:].mean())
+
+    def solved(r: RunRecord) -> float | None:
+        t = r.config.train
+        return solved_episode(r.scores, t.solved_window, t.solved_score)
 
     def drop(r: RunRecord) -> float | None:
         return after_reaching(r.scores, r.config.train.solved_score)["worst_drop"]
@@ -261,7 +265,7 @@ def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, d
         x, y = metric(a), metric(b)
         return None if x is None or y is None else x - y
 
-    metrics = {"final": final, "worst_drop": drop, "episodes_below": below,
+    metrics = {"final": final, "solved": solved, "worst_drop": drop, "episodes_below": below,
                "final_eval": lambda r: r.final_eval}  # fmt: skip
     return {name: paired([difference(m, a, b) for a, b in pairs]) for name, m in metrics.items()}
 

@@ -76,11 +76,13 @@ def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectabl
     assert paired([1.0, None])["ci"] is None  # one pair: no interval
 
 
-def write_run(root, name, variant, seed, scores, rounds=(), finished=True, episodes_done=None):
+def write_run(root, name, variant, seed, scores, rounds=(), finished=True, episodes_done=None,
+              solved_window=100):  # fmt: skip
     run = root / name
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(
         f"profiling:\n  variant: {variant}\n  every_episodes: 2\ntrain:\n  seed: {seed}\n"
+        f"  solved_window: {solved_window}\n"
     )
     lines = [
         {"event": "episode", "episode": i + 1, "score_mean": s, "episode_time": 1.0}
@@ -182,3 +184,14 @@ def test_settings_run_as_sweeps_of_their_own_are_one_table_compared_by_seed(tmp_
         summarize([study, own], against=["variant=lookback"])
     with pytest.raises(ValueError, match=r"two runs of variant=\w+ have seed 0"):
         summarize([study, study])
+
+
+def test_the_solved_episodes_are_compared_by_seed(tmp_path):
+    for seed, (late, early) in enumerate([(8, 6), (9, 6), (7, 7)]):
+        # solved (trailing 3-episode mean >= 30) at episode `late`, or `early`
+        for name, variant, at in (("v", "vanilla", late), ("t", "three_points", early)):
+            scores = [0.0] * (at - 3) + [30.0] * 7
+            write_run(tmp_path, f"{name}{seed}", variant, seed, scores, solved_window=3)
+    table = summarize(tmp_path)
+    solved = table["variant=three_points"]["vs_baseline"]["solved"]
+    assert solved["n"] == 3 and solved["mean"] == pytest.approx((-2 - 3 + 0) / 3)
