@@ -161,10 +161,8 @@ def run_episode(
         assert isinstance(env, StepsApart), "a pipelined episode needs step_async/step_wait"
         return _run_pipelined_episode(env, policy, seed, learning, on_step, options)
     clock = time.perf_counter
-    obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
-    policy.reset()
-    scores = np.zeros(env.num_arms)
-    result = EpisodeResult(scores=scores, decisions=0)
+    obs, result = _start_episode(env, policy, seed, options)
+    scores = result.scores
     losses: list[dict] = []
     while True:
         t0 = clock()
@@ -203,10 +201,8 @@ def _run_pipelined_episode(
     """:func:`run_episode` with each step beside the updates due before it. ``env_time`` is
     then the time spent sending actions and waiting for the answer after the updates."""
     clock = time.perf_counter
-    obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
-    policy.reset()
-    scores = np.zeros(env.num_arms)
-    result = EpisodeResult(scores=scores, decisions=0)
+    obs, result = _start_episode(env, policy, seed, options)
+    scores = result.scores
     losses: list[dict] = []
     due = 0  # updates due after the decision before, not made yet
     while True:
@@ -237,12 +233,22 @@ def _run_pipelined_episode(
         if (step.terminated | step.truncated).all():
             break
         obs = step.obs
-    t4 = clock()
+    t6 = clock()
     losses += learning.learn(due)  # the episode ends with all its updates made
-    result.learn_time += clock() - t4
+    result.learn_time += clock() - t6
     result.updates = len(losses)
     result.losses = _mean_losses(losses)
     return result
+
+
+def _start_episode(
+    env: ArmsEnv, policy: Policy, seed: int | None, options: Mapping[str, float] | None
+) -> tuple[np.ndarray, EpisodeResult]:
+    """Reset the environment (with the episode's parameters, if any) and the policy; the first
+    observations and an empty result."""
+    obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
+    policy.reset()
+    return obs, EpisodeResult(scores=np.zeros(env.num_arms), decisions=0)
 
 
 def _mean_losses(losses: list[dict]) -> dict[str, float]:

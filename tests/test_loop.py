@@ -6,6 +6,7 @@ import pytest
 from reacher_agent.ddpg.replay import ReplayBuffer
 from reacher_agent.loop import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
 from unity_env.arms import ArmStep, EnvironmentCrashed
+from unity_env.multi import InProcess, MultiArmsEnv
 
 
 class CountingEnv:
@@ -143,14 +144,12 @@ class LaggingPolicy:
         return np.full((len(obs), 1), 0.5, dtype=np.float32)
 
 
-def pipelined_setup(every=1):
-    from unity_env.multi import InProcess, MultiArmsEnv
-
+def pipelined_setup():
     env = MultiArmsEnv([InProcess(CountingEnv())])
     learner = RecordingLearner()
     learning = StoreAndLearn(
         learner, ReplayBuffer(100, 2, 1),
-        UpdateSchedule(every=every, gradient_steps=1, learning_starts=3, batch_size=4),
+        UpdateSchedule(every=1, gradient_steps=1, learning_starts=3, batch_size=4),
         np.random.default_rng(0),
     )  # fmt: skip
     return env, learner, learning
