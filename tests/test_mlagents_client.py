@@ -3,6 +3,8 @@ of UnityEnvironment that unity_env.mlagents_client replaces, checked against the
 own code."""
 
 import importlib.util
+import subprocess
+import sys
 from pathlib import Path
 
 import mlagents_envs
@@ -73,6 +75,31 @@ def test_a_module_without_an_embedded_descriptor_is_left_to_the_normal_import():
     assert mlagents_protobuf.serialized_descriptor(current) is None
     old = "DESCRIPTOR = _descriptor.FileDescriptor(name='x', serialized_pb=_b('\\n\\x03x\\xff'))"
     assert mlagents_protobuf.serialized_descriptor(old) == b"\n\x03x\xff"
+
+
+def fresh_interpreter(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/")
+
+
+def test_a_plain_script_imports_mlagents_envs_without_importing_unity_env_first():
+    # what a user's own script does; site-packages/reacher_agent_mlagents_envs.pth makes it work
+    result = fresh_interpreter(
+        "from mlagents_envs.environment import UnityEnvironment\n"
+        "from mlagents_envs.communicator_objects import unity_message_pb2 as m\n"
+        "print(type(m.__loader__).__name__, 'unity_env' in __import__('sys').modules)"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["_RebuildingLoader", "True"]
+
+
+def test_the_start_up_hook_imports_nothing_until_mlagents_envs_is_imported():
+    result = fresh_interpreter(
+        "import sys\n"
+        "print(sorted(m for m in ('unity_env', 'google.protobuf', 'mlagents_envs') "
+        "if m in sys.modules), [getattr(f, '__name__', '') for f in sys.meta_path][:1])"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[] ['_ImportUnityEnvFirst']"
 
 
 # -- the action message: the same bytes as UnityEnvironment's own ------------------------------
