@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg.adam import FusedAdam
 from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
 from reacher_agent.ddpg.replay import Batch
 
@@ -67,12 +68,9 @@ class Learner:
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
-        self.actor_optimizer = torch.optim.Adam(
-            self.actor.parameters(), lr=config.actor_lr, fused=True
-        )
-        self.critic_optimizer = torch.optim.Adam(
-            self.critics.parameters(), lr=config.critic_lr, fused=True
-        )
+        # torch.optim.Adam(fused=True)'s arithmetic, without its start-up and step overhead
+        self.actor_optimizer = FusedAdam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optimizer = FusedAdam(self.critics.parameters(), lr=config.critic_lr)
         self.generator = torch.Generator(device=device).manual_seed(seed)
         self.updates = 0
 
@@ -111,7 +109,7 @@ class Learner:
 
         q_values = [critic(obs, action) for critic in self.critics]
         critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
-        self.critic_optimizer.zero_grad(set_to_none=True)
+        self.critic_optimizer.zero_grad()
         critic_loss.backward()
         self.critic_optimizer.step()
         self.updates += 1
@@ -122,7 +120,7 @@ class Learner:
             # are not needed here, and skipping them saves about a fifth of the update.
             self.critics[0].requires_grad_(False)
             actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
-            self.actor_optimizer.zero_grad(set_to_none=True)
+            self.actor_optimizer.zero_grad()
             actor_loss.backward()
             self.actor_optimizer.step()
             self.critics[0].requires_grad_(True)
