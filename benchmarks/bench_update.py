@@ -10,6 +10,8 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 - ``sample + update``: what ``StoreAndLearn`` does per gradient step: a batch drawn from a
   filled replay buffer, then ``Learner.update``;
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
+- ``update, torch.optim``: the same with ``torch.optim.Adam(fused=True)`` in place of the
+  learner's ``FusedAdam`` (the same kernel and bits; what torch.optim's wrapper costs);
 - ``explicit``: (DDPG) the update's gradients written out by hand on the learner's own
   weights and the batch, as the data flows (forward, ReLU masks, backward), without autograd,
   the optimizer's step or the soft update: what is left of an update without them;
@@ -141,6 +143,13 @@ def main() -> None:
                          rng.random(n).astype(np.float32) * 0.1, obs,
                          np.zeros(n, dtype=np.float32))  # fmt: skip
     batch = replay.sample(cfg.batch_size, rng)
+    with_torch_optim = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
+    with_torch_optim.actor_optimizer = torch.optim.Adam(
+        with_torch_optim.actor.parameters(), lr=cfg.actor_lr, fused=True
+    )
+    with_torch_optim.critic_optimizer = torch.optim.Adam(
+        with_torch_optim.critics.parameters(), lr=cfg.critic_lr, fused=True
+    )
     shapes = gemm_shapes(cfg, OBS_DIM, ACT_DIM, args.algorithm == "td3")
     gemms = [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n in shapes]
     flops = sum(2 * m * k * n for m, k, n in shapes)
@@ -152,6 +161,7 @@ def main() -> None:
     cases = {
         "sample + update": lambda: learner.update(replay.sample(cfg.batch_size, rng)),
         "update": lambda: learner.update(batch),
+        "update, torch.optim": lambda: with_torch_optim.update(batch),
         **({} if cfg.algorithm == "td3" else
            {"explicit": lambda: explicit_gradients(learner, batch, cfg)}),
         "GEMM floor": floor,
