@@ -25,8 +25,15 @@ FAST = [
 ]  # fmt: skip
 
 
-def train(tmp_path, *args, check=True, env=None):
-    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST, *args]
+# The Rerun and TensorBoard sinks, off for runs whose tests read neither (their own tests,
+# test_rerun and test_tensorboard, and the stop-signal tests here run with them): importing
+# Rerun and writing both costs each short run about a second.
+SINKS_OFF = ["--rerun", "off", "--set", "tensorboard.enabled=false"]
+
+
+def train(tmp_path, *args, check=True, env=None, sinks=False):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST,
+           *([] if sinks else SINKS_OFF), *args]  # fmt: skip
     env = {**os.environ, **env} if env else None
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     if check:

@@ -165,7 +165,7 @@ def test_the_dashboards_draw_the_values_and_the_lessons(tmp_path):
 
     sized = "env.params.goal_size={sampler_type: uniform, sampler_parameters: {min_value: 2, max_value: 8}}"  # noqa: E501
     train(tmp_path, "--run-id", "d", "--episodes", "3", "--set", SAMPLED, "--set", sized,
-          "--set", CURRICULUM, "--set", "profiling.every_episodes=1")  # fmt: skip
+          "--set", CURRICULUM, "--set", "profiling.every_episodes=1", sinks=True)  # fmt: skip
     run = tmp_path / "d"
     episodes = records(run)
     rows, reader = recording(run / "d.rrd")

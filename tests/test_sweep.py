@@ -174,23 +174,29 @@ def test_a_trial_whose_process_is_killed_is_retried_from_its_checkpoint_to_the_s
 # -- on a cluster of two nodes -------------------------------------------------------------
 
 
+def start_ray_node(*args):
+    """``ray start ... --block``, returned once it says the node is up (it prints that after
+    starting its servers; a fixed wait would be too short on a loaded machine, too long on a
+    quiet one); the rest of its output is drained so that it never blocks on a full pipe."""
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    node = subprocess.Popen([str(BIN / "ray"), "start", *args, "--num-cpus", "1",
+                             "--node-ip-address", "127.0.0.1", "--block", "--disable-usage-stats"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)  # fmt: skip
+    seen = []
+    for line in node.stdout:
+        seen.append(line)
+        if "Ray runtime started" in line:
+            threading.Thread(target=node.stdout.read, daemon=True).start()
+            return node
+    raise AssertionError("ray start exited:\n" + "".join(seen))
+
+
 def test_a_sweep_on_a_two_node_cluster_runs_trials_on_both(tmp_path):
     port = free_port()
-    ray = str(BIN / "ray")
-    common = ["--num-cpus", "1", "--node-ip-address", "127.0.0.1", "--block",
-              "--disable-usage-stats"]  # fmt: skip
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    head = subprocess.Popen([ray, "start", "--head", "--port", str(port), "--include-dashboard",
-                             "false", *common], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
-    nodes = [head]
+    nodes = [start_ray_node("--head", "--port", str(port), "--include-dashboard", "false")]
     try:
-        time.sleep(8)
-        worker = subprocess.Popen([ray, "start", "--address", f"127.0.0.1:{port}", *common],
-                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  start_new_session=True)  # fmt: skip
-        nodes.append(worker)
-        time.sleep(8)
+        nodes.append(start_ray_node("--address", f"127.0.0.1:{port}"))
         path = sweep_file(tmp_path, name="two", grid={"train.seed": [0, 1]},
                           trial={"episodes": 2, "eval_episodes": 0})  # fmt: skip
         result = sweep(path, "--results-dir", tmp_path / "results", "--address",

@@ -63,7 +63,7 @@ def test_records_become_mlagents_learn_summaries(tmp_path):
 def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_replays(tmp_path):
     common = ["--run-id", "tb", "--seed", "2", "--set", "checkpoint.every_episodes=2",
               "--set", "profiling.every_episodes=2", "--rerun", "off"]  # fmt: skip
-    result = train(tmp_path, *common, "--episodes", "4")
+    result = train(tmp_path, *common, "--episodes", "4", sinks=True)
     run = tmp_path / "tb"
     assert f"Reacher/ (TensorBoard: tensorboard --logdir {tmp_path})" in result.stderr
     first = read(run / "Reacher")
@@ -79,7 +79,7 @@ def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_re
     for file in (run / "checkpoints" / "episode-000004").iterdir():
         file.unlink()
     (run / "checkpoints" / "episode-000004").rmdir()
-    train(tmp_path, *common, "--episodes", "4", "--resume")
+    train(tmp_path, *common, "--episodes", "4", "--resume", sinks=True)
     again = read(run / "Reacher")
     assert len(list((run / "Reacher").glob("events.out.tfevents.*"))) == 2
     assert scalars(again, "Environment/Cumulative Reward") == expected
@@ -89,5 +89,5 @@ def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_re
 
 def test_tensorboard_can_be_turned_off(tmp_path):
     train(tmp_path, "--run-id", "off", "--episodes", "1", "--set", "tensorboard.enabled=false",
-          "--rerun", "off")  # fmt: skip
+          "--rerun", "off", sinks=True)  # fmt: skip
     assert not (tmp_path / "off" / "Reacher").exists()
