@@ -155,6 +155,8 @@ def _finished_line(r: Mapping[str, Any]) -> str:
 
 
 def _progress_line(name: str, info: Mapping[str, Any], budget: int) -> str:
+    if not info:  # not on the board yet: Ray has not started it (all CPUs taken)
+        return f"  {name}: waiting for a free CPU"
     episode = info.get("episode")
     if not episode:
         return f"  {name}: starting"

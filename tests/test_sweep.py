@@ -17,6 +17,7 @@ from ports import free_port
 
 from reacher_agent.config import ConfigError
 from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.sweep import _progress_line
 from reacher_agent.sweep_file import load_sweep
 
 BIN = Path(sys.executable).parent
@@ -88,6 +89,15 @@ def test_a_bad_sweep_file_is_refused_naming_the_key(tmp_path, change, message):
         load_sweep(path)
     result = sweep(path, "--results-dir", tmp_path)
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+def test_the_progress_lines_tell_a_queued_trial_from_a_starting_and_a_running_one():
+    episode = {"episode": 3, "score_mean": 1.5, "score_trailing_mean": 1.25}
+    assert _progress_line("a", {}, 5) == "  a: waiting for a free CPU"
+    assert _progress_line("a", {"episode": None, "node": "n"}, 5) == "  a: starting"
+    assert _progress_line("a", {"episode": episode, "node": "n"}, 5) == (
+        "  a: episode 3/5, score 1.50, trailing 1.25"
+    )
 
 
 # -- on an embedded local Ray --------------------------------------------------------------
