@@ -20,7 +20,9 @@ import torch
 
 
 class FusedAdam:
-    """Adam (no weight decay, no AMSGrad) over ``params``, by torch's fused kernel."""
+    """Adam (no weight decay, no AMSGrad) over ``params``, by torch's fused kernel. Each step
+    updates every parameter: each must have its gradient (the learner's networks do; unlike
+    ``torch.optim``, a parameter without one is not skipped)."""
 
     def __init__(
         self,
