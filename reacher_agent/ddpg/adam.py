@@ -6,7 +6,7 @@ importing torch itself), and wraps each step in dynamo and grad-mode bookkeeping
 of Python a step, two steps an update). The arithmetic is not rewritten: :meth:`FusedAdam.step`
 calls the kernel torch's fused Adam calls (``torch._fused_adam_``), with the arguments it
 passes, on state kept as it keeps it (a float32 step count, ``exp_avg`` and ``exp_avg_sq`` per
-parameter, created at the first step), so the updates are the same bits (tests/test_learner.py
+parameter, created at the first step), so the updates are the same bits (tests/test_adam.py
 compares the two). :meth:`state_dict` has ``torch.optim.Adam``'s format, so checkpoints written
 with either load into the other.
 """
