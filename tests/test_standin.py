@@ -229,3 +229,27 @@ def test_unknown_construction_parameter_is_an_error():
         StandinReacher(num_arms=1, speed=2.0)
     with pytest.raises(ValueError, match="num_arms must be at least 1"):
         StandinReacher(num_arms=0)
+
+
+# -- importing it --------------------------------------------------------------------------
+
+
+def fresh_interpreter(code, **env):
+    import os
+    import subprocess
+    import sys
+
+    environ = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**environ, **env}, check=True)  # fmt: skip
+    return out.stdout.split()
+
+
+def test_mujoco_is_imported_without_an_opengl_library_and_leaves_no_mujoco_gl_behind():
+    code = (
+        "import os, sys, unity_env.standin; from mujoco.rendering.classic import gl_context\n"
+        "print('glfw' in sys.modules, os.environ.get('MUJOCO_GL'), gl_context._MUJOCO_GL)"
+    )
+    assert fresh_interpreter(code) == ["False", "None", "disable"]
+    # a user's own choice (to render in the same process) is kept
+    assert fresh_interpreter(code, MUJOCO_GL="glfw") == ["True", "glfw", "glfw"]
