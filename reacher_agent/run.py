@@ -16,8 +16,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from reacher_agent import checkpoint as ckpt
-from reacher_agent.paths import RunPaths
+from reacher_agent.paths import RunPaths, list_checkpoints
 
 
 class RunError(RuntimeError):
@@ -144,7 +143,7 @@ def prepare_run(results_dir: Path, run_id: str, resume: Resume, force: bool) -> 
     lock = RunLock(paths)
     lock.acquire()  # before looking: two processes never both find the folder free
     has_data = paths.metrics.exists() or paths.checkpoints.exists()
-    checkpointed = bool(ckpt.list_checkpoints(paths.checkpoints))
+    checkpointed = bool(list_checkpoints(paths.checkpoints))
     auto = "--resume auto: " if resume == "auto" else ""
     note = None
     if resume and checkpointed:

@@ -23,9 +23,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
-from reacher_agent.checkpoint import list_checkpoints
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.paths import RunPaths
+from reacher_agent.paths import RunPaths, list_checkpoints
 from reacher_agent.run import held_by
 from reacher_agent.sweep_file import SweepSpec, Trial, load_sweep, trial_budget
 

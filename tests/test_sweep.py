@@ -146,8 +146,10 @@ def reacher_train_pid(run_id):
 def test_a_trial_whose_process_is_killed_is_retried_from_its_checkpoint_to_the_same_result(
     tmp_path,
 ):
+    # vanilla: the retry is the subject here, profiling in a sweep is the local sweep's
     path = sweep_file(tmp_path, name="killed", grid={"train.seed": [4]},
-                      trial={"episodes": 5, "eval_episodes": 0})  # fmt: skip
+                      trial={"episodes": 5, "eval_episodes": 0},
+                      extra={"profiling.variant": "vanilla"})  # fmt: skip
     run = tmp_path / "results" / "killed" / "seed-4"
     killed = []
 
@@ -174,7 +176,7 @@ def test_a_trial_whose_process_is_killed_is_retried_from_its_checkpoint_to_the_s
         [str(BIN / "reacher-train"), "--results-dir", str(tmp_path / "ref"), "--run-id", "r",
          "--seed", "4", "--episodes", "5", *[x for k, v in TINY.items()
                                              for x in ("--set", f"{k}={json.dumps(v)}")],
-         "--set", "train.torch_threads=1"],
+         "--set", "train.torch_threads=1", "--set", "profiling.variant=vanilla"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert reference.returncode == 0, reference.stderr
@@ -208,7 +210,8 @@ def test_a_sweep_on_a_two_node_cluster_runs_trials_on_both(tmp_path):
     try:
         nodes.append(start_ray_node("--address", f"127.0.0.1:{port}"))
         path = sweep_file(tmp_path, name="two", grid={"train.seed": [0, 1]},
-                          trial={"episodes": 2, "eval_episodes": 0})  # fmt: skip
+                          trial={"episodes": 2, "eval_episodes": 0},
+                          extra={"profiling.variant": "vanilla"})  # fmt: skip
         result = sweep(path, "--results-dir", tmp_path / "results", "--address",
                        f"127.0.0.1:{port}")  # fmt: skip
         assert result.returncode == 0, result.stderr
@@ -217,7 +220,23 @@ def test_a_sweep_on_a_two_node_cluster_runs_trials_on_both(tmp_path):
         ]
         assert len(infos) == 2 and len({i["node"] for i in infos}) == 2  # one trial per node
     finally:
-        for node in reversed(nodes):
-            os.killpg(node.pid, signal.SIGTERM)  # ray start --block stops what it started
-        for node in nodes:
-            node.wait(timeout=60)
+        stop_ray_nodes(nodes)
+
+
+def stop_ray_nodes(nodes, grace=3.0):
+    """SIGTERM to each node's process group (``ray start --block`` stops what it started),
+    then SIGKILL to what is left after ``grace`` seconds: the head's autoscaler monitor and
+    GCS otherwise linger some 30 s, retrying a cluster that is going away."""
+    for node in nodes:
+        os.killpg(node.pid, signal.SIGTERM)
+    deadline = time.monotonic() + grace
+    for node in nodes:
+        try:
+            node.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(node.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            continue
+        node.wait(timeout=60)
