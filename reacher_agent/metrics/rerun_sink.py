@@ -103,12 +103,64 @@ def _stop_group(process: subprocess.Popen, wait: float = 5.0) -> None:
             continue
 
 
+class _LiveStream:
+    """The live viewer's recording stream, connected in a thread of its own: rerun's
+    ``set_sinks`` waits up to 5 s for a gRPC viewer that is not listening (yet, or at all;
+    rerun-io/rerun#12620), which would hold up the run's start. The calls made meanwhile are
+    kept and replayed in order once it has returned (after that the SDK itself buffers for a
+    viewer that comes later). Only the training thread calls ``log`` and ``set_time``."""
+
+    def __init__(self, url: str, recording_id: str, default_blueprint: rrb.Blueprint) -> None:
+        self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+        sink = rr.GrpcSink(url)  # a malformed url fails here, in the caller's thread
+        self._backlog: list[tuple[str, tuple, dict]] | None = []
+        self._connecting = threading.Thread(
+            target=self.stream.set_sinks, args=(sink,),
+            kwargs={"default_blueprint": default_blueprint}, daemon=True,
+        )  # fmt: skip
+        self._connecting.start()
+
+    def connected(self, wait: float = 0.0) -> bool:
+        """Whether ``set_sinks`` has returned (waiting at most ``wait`` seconds); if it has, the
+        backlog has gone to the stream."""
+        self._connecting.join(wait)
+        if self._connecting.is_alive():
+            return False
+        if self._backlog is not None:
+            backlog, self._backlog = self._backlog, None
+            for method, args, kwargs in backlog:
+                getattr(self.stream, method)(*args, **kwargs)
+        return True
+
+    def _call(self, method: str, args: tuple, kwargs: dict) -> None:
+        if self._backlog is not None and not self.connected():
+            self._backlog.append((method, args, kwargs))
+        else:
+            getattr(self.stream, method)(*args, **kwargs)
+
+    def log(self, *args: Any, **kwargs: Any) -> None:
+        self._call("log", args, kwargs)
+
+    def set_time(self, *args: Any, **kwargs: Any) -> None:
+        self._call("set_time", args, kwargs)
+
+    def flush(self, timeout_sec: float = 5.0) -> None:
+        """Everything logged so far handed to the viewer; RuntimeError if it could not be."""
+        deadline = time.monotonic() + timeout_sec
+        if not self.connected(wait=timeout_sec):
+            raise RuntimeError("not connected to the viewer")
+        self.stream.flush(timeout_sec=max(0.0, deadline - time.monotonic()))
+
+    def disconnect(self) -> None:
+        self.stream.disconnect()
+
+
 class _Streams:
     """``log`` and ``set_time`` to the file's recording stream and, if there is one, the live
     viewer's: two streams of one recording id, so that a viewer that is not there (or goes
     away) never costs the file anything."""
 
-    def __init__(self, file: rr.RecordingStream, live: rr.RecordingStream | None) -> None:
+    def __init__(self, file: rr.RecordingStream, live: _LiveStream | None) -> None:
         self.all = [file] if live is None else [file, live]
 
     def log(self, *args: Any, **kwargs: Any) -> None:
@@ -226,10 +278,7 @@ class RerunSink:
             raise OSError(f"cannot write the Rerun recording {path}: {error}") from None
         self.live = None
         if live_url is not None:
-            self.live = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            self.live.set_sinks(
-                rr.GrpcSink(live_url), default_blueprint=blueprint(num_arms, conditions)
-            )
+            self.live = _LiveStream(live_url, recording_id, blueprint(num_arms, conditions))
         self.rec = _Streams(self.file, self.live)
         self._static_styles()
         for record in history:
@@ -293,7 +342,7 @@ class RerunSink:
 
         def finish() -> None:
             try:
-                live.flush(timeout_sec=seconds)
+                live.flush(timeout_sec=seconds)  # waits for the connection too
                 live.disconnect()
             except RuntimeError as error:
                 failed.append(error)
