@@ -8,8 +8,8 @@ import unity_env  # noqa: F401
 # per worker at a time), and a long file started last keeps one worker busy after the other
 # has finished. Measured on 2 cores (BENCHMARKS.md, the test suite); the rest keep their order.
 LONGEST_FIRST = ["test_cli.py", "test_sweep.py", "test_rerun.py", "test_pipeline.py",
-                 "test_selection.py", "test_onnx_model.py", "test_resume.py", "test_unity.py",
-                 "test_conditions.py", "test_multi.py", "test_initialize_from.py"]  # fmt: skip
+                 "test_selection.py", "test_onnx_model.py", "test_resume.py", "test_conditions.py",
+                 "test_initialize_from.py", "test_unity.py", "test_multi.py"]  # fmt: skip
 
 
 def pytest_collection_modifyitems(items):

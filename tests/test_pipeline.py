@@ -11,9 +11,10 @@ from test_cli import BIN, FAST, curve, records, train
 from test_unity import dying_build
 
 PIPELINED = ["--set", "train.pipeline=true"]
-# with profiling every episode, so that rounds fall between pipelined episodes
+# with profiling every episode, so that rounds fall between pipelined episodes (of one
+# evaluation episode per candidate: the rounds' length is not the subject here)
 PLAIN = ["--seed", "3", "--set", "checkpoint.every_episodes=1",
-         "--set", "profiling.every_episodes=1"]  # fmt: skip
+         "--set", "profiling.every_episodes=1", "--set", "profiling.eval_episodes=1"]  # fmt: skip
 COMMON = [*PIPELINED, *PLAIN]
 
 
