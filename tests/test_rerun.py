@@ -236,3 +236,30 @@ def test_a_viewer_that_stops_mid_run_costs_the_run_nothing(tmp_path):
     assert "3 episodes, not solved" in stderr and "Traceback" not in stderr
     rows, _ = recording(tmp_path / "m" / "m.rrd")
     assert sorted(ep for ep, _ in rows["/returns/episode_mean"]) == [1, 2, 3]
+
+
+def test_what_is_logged_while_the_viewer_connects_reaches_it_in_order():
+    from reacher_agent.metrics.rerun_sink import _LiveStream, _viewer_binary, blueprint
+
+    port = free_port()
+    live = _LiveStream(f"rerun+http://127.0.0.1:{port}/proxy", "order", blueprint(4))
+    calls = []
+
+    class Recorder:  # stands in for the stream, to see what it is handed and when
+        def __getattr__(self, method):
+            return lambda *args, **kwargs: calls.append((method, args))
+
+    real, live.stream = live.stream, Recorder()
+    live.set_time("episode", sequence=1)
+    live.log("returns/episode_mean", 1.0)
+    assert calls == []  # set_sinks still waits: no viewer yet
+    serve = [_viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    viewer = subprocess.Popen(serve, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert live.connected(wait=30)
+        live.log("returns/episode_mean", 2.0)
+        assert calls == [("set_time", ("episode",)), ("log", ("returns/episode_mean", 1.0)),
+                         ("log", ("returns/episode_mean", 2.0))]  # fmt: skip
+        real.disconnect()
+    finally:
+        viewer.kill()
