@@ -41,9 +41,9 @@ def sweep_file(tmp_path, name="tiny", grid=None, trial=None, extra=None):
     return path
 
 
-def sweep(*args, timeout=600):
+def sweep(*args, timeout=600, env=None):
     return subprocess.run([str(BIN / "reacher-sweep"), *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout)  # fmt: skip
+                          text=True, timeout=timeout, env=env)  # fmt: skip
 
 
 def curve(run):
@@ -186,15 +186,19 @@ def test_a_trial_whose_process_is_killed_is_retried_from_its_checkpoint_to_the_s
 # -- on a cluster of two nodes -------------------------------------------------------------
 
 
+# as the README tells a cluster's users: Ray listens on every interface, so with its token
+# authentication (the token in ~/.ray/auth_token, on this one machine)
+RAY_ENV = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "token"}
+
+
 def start_ray_node(*args):
     """``ray start ... --block``, returned once it says the node is up (it prints that after
     starting its servers; a fixed wait would be too short on a loaded machine, too long on a
     quiet one); the rest of its output is drained so that it never blocks on a full pipe."""
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
     node = subprocess.Popen([str(BIN / "ray"), "start", *args, "--num-cpus", "1",
                              "--node-ip-address", "127.0.0.1", "--block", "--disable-usage-stats"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)  # fmt: skip
+                            env=RAY_ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)  # fmt: skip
     seen = []
     for line in node.stdout:
         seen.append(line)
@@ -213,7 +217,7 @@ def test_a_sweep_on_a_two_node_cluster_runs_trials_on_both(tmp_path):
                           trial={"episodes": 2, "eval_episodes": 0},
                           extra={"profiling.variant": "vanilla"})  # fmt: skip
         result = sweep(path, "--results-dir", tmp_path / "results", "--address",
-                       f"127.0.0.1:{port}")  # fmt: skip
+                       f"127.0.0.1:{port}", env=RAY_ENV)  # fmt: skip
         assert result.returncode == 0, result.stderr
         infos = [
             json.loads(p.read_text()) for p in (tmp_path / "results" / "two").glob("*/trial.json")
