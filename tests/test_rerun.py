@@ -218,10 +218,10 @@ def test_a_viewer_that_is_not_there_gets_one_warning_and_the_recording_is_comple
 
 
 def test_a_viewer_that_stops_mid_run_costs_the_run_nothing(tmp_path):
-    from reacher_agent.metrics.rerun_sink import _viewer_binary
+    from reacher_agent.metrics.rerun_live import viewer_binary
 
     port = free_port()
-    serve = [_viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    serve = [viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
     viewer = subprocess.Popen(serve, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(2)
@@ -239,10 +239,11 @@ def test_a_viewer_that_stops_mid_run_costs_the_run_nothing(tmp_path):
 
 
 def test_what_is_logged_while_the_viewer_connects_reaches_it_in_order():
-    from reacher_agent.metrics.rerun_sink import _LiveStream, _viewer_binary, blueprint
+    from reacher_agent.metrics.rerun_live import LiveStream, viewer_binary
+    from reacher_agent.metrics.rerun_sink import APPLICATION_ID, blueprint
 
     port = free_port()
-    live = _LiveStream(f"rerun+http://127.0.0.1:{port}/proxy", "order", blueprint(4))
+    live = LiveStream(APPLICATION_ID, "order", f"rerun+http://127.0.0.1:{port}/proxy", blueprint(4))
     calls = []
 
     class Recorder:  # stands in for the stream, to see what it is handed and when
@@ -253,7 +254,7 @@ def test_what_is_logged_while_the_viewer_connects_reaches_it_in_order():
     live.set_time("episode", sequence=1)
     live.log("returns/episode_mean", 1.0)
     assert calls == []  # set_sinks still waits: no viewer yet
-    serve = [_viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    serve = [viewer_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
     viewer = subprocess.Popen(serve, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         assert live.connected(wait=30)

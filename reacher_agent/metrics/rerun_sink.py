@@ -1,6 +1,7 @@
 """Rerun: return curves, profiling decisions, learning, throughput and the arms in 3D.
 
-The only module that imports ``rerun``. It is a metrics sink like the others
+With :mod:`reacher_agent.metrics.rerun_live` (the viewer process, the live stream), the only
+module that imports ``rerun``. It is a metrics sink like the others
 (``write(record)``), so the training loop does not know Rerun exists. Sinks:
 
 - ``save``: ``results/<run-id>/<run-id>.rrd``, to open later with ``rerun FILE``;
@@ -15,12 +16,9 @@ The default blueprint is sent with the recording. Time lines: ``episode`` and ``
 from __future__ import annotations
 
 import os
-import signal
-import socket
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -36,6 +34,7 @@ os.environ.setdefault("RUST_LOG", "warn,re_grpc_client=off,re_sdk::recording_str
 import rerun as rr
 import rerun.blueprint as rrb
 
+from reacher_agent.metrics.rerun_live import LiveStream, Streams, start_web_viewer, stop_group
 from unity_env.geometry import arm_points
 from unity_env.geometry import goal_radius as radius_of_goal
 from unity_env.spec import HAND_RADIUS
@@ -43,133 +42,6 @@ from unity_env.spec import HAND_RADIUS
 APPLICATION_ID = "reacher-agent"
 CANDIDATE_COLORS = {"old": [150, 150, 150], "new": [66, 133, 244], "mix": [244, 160, 0]}
 ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
-
-
-def _viewer_binary() -> str:
-    """The viewer binary in the wheel (the ``rerun`` console script is a Python wrapper that
-    runs it as a child of its own: stopping the wrapper would leave the viewer running)."""
-    import rerun_cli
-
-    binary = Path(rerun_cli.__file__).parent / "rerun"
-    return str(binary) if binary.exists() else "rerun"
-
-
-def _die_with_parent() -> None:
-    """In the viewer's process: end with the run, even a run killed with ``kill -9``."""
-    import ctypes
-
-    PR_SET_PDEATHSIG = 1
-    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-def _start_web_viewer(bind: str, grpc_port: int, web_port: int, keep: bool) -> subprocess.Popen:
-    """The viewer binary from the wheel, hosting the web viewer and its gRPC data server on
-    ``bind`` (the SDK's own ``serve_grpc`` always listens on every interface), in a process
-    group of its own, so that closing the sink stops it and all it started."""
-    cmd = [_viewer_binary(), "--serve-web", "--bind", bind, "--port", str(grpc_port),
-           "--web-viewer-port", str(web_port)]  # fmt: skip
-    tie = None if keep or sys.platform != "linux" else _die_with_parent
-    server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True, preexec_fn=tie)  # fmt: skip
-    host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        if server.poll() is not None:
-            raise RuntimeError(
-                f"the Rerun web viewer could not start on {bind}:{web_port}/{grpc_port} "
-                f"(exit code {server.returncode}); are the ports free? (rerun.web_port, "
-                f"rerun.grpc_port)"
-            )
-        try:
-            with socket.create_connection((host, grpc_port), timeout=0.5):
-                return server
-        except OSError:
-            time.sleep(0.1)
-    _stop_group(server)
-    raise RuntimeError(f"the Rerun web viewer did not come up on {bind}:{grpc_port} in 30 s")
-
-
-def _stop_group(process: subprocess.Popen, wait: float = 5.0) -> None:
-    """SIGTERM to the process's group, SIGKILL if it is still there after ``wait``."""
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(process.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            process.wait(timeout=wait)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-
-
-class _LiveStream:
-    """The live viewer's recording stream, connected in a thread of its own: rerun's
-    ``set_sinks`` waits up to 5 s for a gRPC viewer that is not listening (yet, or at all;
-    rerun-io/rerun#12620), which would hold up the run's start. The calls made meanwhile are
-    kept and replayed in order once it has returned (after that the SDK itself buffers for a
-    viewer that comes later). Only the training thread calls ``log`` and ``set_time``."""
-
-    def __init__(self, url: str, recording_id: str, default_blueprint: rrb.Blueprint) -> None:
-        self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-        sink = rr.GrpcSink(url)  # a malformed url fails here, in the caller's thread
-        self._backlog: list[tuple[str, tuple, dict]] | None = []
-        self._connecting = threading.Thread(
-            target=self.stream.set_sinks, args=(sink,),
-            kwargs={"default_blueprint": default_blueprint}, daemon=True,
-        )  # fmt: skip
-        self._connecting.start()
-
-    def connected(self, wait: float = 0.0) -> bool:
-        """Whether ``set_sinks`` has returned (waiting at most ``wait`` seconds); if it has, the
-        backlog has gone to the stream."""
-        self._connecting.join(wait)
-        if self._connecting.is_alive():
-            return False
-        if self._backlog is not None:
-            backlog, self._backlog = self._backlog, None
-            for method, args, kwargs in backlog:
-                getattr(self.stream, method)(*args, **kwargs)
-        return True
-
-    def _call(self, method: str, args: tuple, kwargs: dict) -> None:
-        if self._backlog is not None and not self.connected():
-            self._backlog.append((method, args, kwargs))
-        else:
-            getattr(self.stream, method)(*args, **kwargs)
-
-    def log(self, *args: Any, **kwargs: Any) -> None:
-        self._call("log", args, kwargs)
-
-    def set_time(self, *args: Any, **kwargs: Any) -> None:
-        self._call("set_time", args, kwargs)
-
-    def flush(self, timeout_sec: float = 5.0) -> None:
-        """Everything logged so far handed to the viewer; RuntimeError if it could not be."""
-        deadline = time.monotonic() + timeout_sec
-        if not self.connected(wait=timeout_sec):
-            raise RuntimeError("not connected to the viewer")
-        self.stream.flush(timeout_sec=max(0.0, deadline - time.monotonic()))
-
-    def disconnect(self) -> None:
-        self.stream.disconnect()
-
-
-class _Streams:
-    """``log`` and ``set_time`` to the file's recording stream and, if there is one, the live
-    viewer's: two streams of one recording id, so that a viewer that is not there (or goes
-    away) never costs the file anything."""
-
-    def __init__(self, file: rr.RecordingStream, live: _LiveStream | None) -> None:
-        self.all = [file] if live is None else [file, live]
-
-    def log(self, *args: Any, **kwargs: Any) -> None:
-        for stream in self.all:
-            stream.log(*args, **kwargs)
-
-    def set_time(self, *args: Any, **kwargs: Any) -> None:
-        for stream in self.all:
-            stream.set_time(*args, **kwargs)
 
 
 def blueprint(num_arms: int, conditions: bool = False) -> rrb.Blueprint:
@@ -261,7 +133,7 @@ class RerunSink:
         elif mode == "connect":
             live_url = url
         elif mode == "serve":
-            self._server = _start_web_viewer(bind, grpc_port, web_port, keep_viewer)
+            self._server = start_web_viewer(bind, grpc_port, web_port, keep_viewer)
             host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
             live_url = f"rerun+http://{host}:{grpc_port}/proxy"
             self.viewer_url = f"http://{host}:{web_port}/?url={quote(live_url, safe='')}"
@@ -278,8 +150,10 @@ class RerunSink:
             raise OSError(f"cannot write the Rerun recording {path}: {error}") from None
         self.live = None
         if live_url is not None:
-            self.live = _LiveStream(live_url, recording_id, blueprint(num_arms, conditions))
-        self.rec = _Streams(self.file, self.live)
+            self.live = LiveStream(
+                APPLICATION_ID, recording_id, live_url, blueprint(num_arms, conditions)
+            )
+        self.rec = Streams(self.file, self.live)
         self._static_styles()
         for record in history:
             self.write(record)
@@ -372,7 +246,7 @@ class RerunSink:
                 flush=True,
             )
         else:
-            _stop_group(self._server)
+            stop_group(self._server)
         self._server = None
 
     # -- records -----------------------------------------------------------------------------
