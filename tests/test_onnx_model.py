@@ -229,8 +229,9 @@ def test_reacher_export_writes_the_run_or_checkpoint_model(run_dir, tmp_path):
 
 
 def cloned_actor(learner, seed=0):
-    """Fit ``learner``'s actor to the scripted controller's actions (behaviour cloning, about
-    10 s): a policy that scores about 37 of 40, what a trained one scores, without training."""
+    """Fit ``learner``'s actor to the scripted controller's actions (behaviour cloning, 1000
+    steps, a few seconds): a policy that scores about 37 of 40, what a trained one scores,
+    without training (3000 steps scored no better)."""
     env, controller, rng = StandinReacher(20), ReachController(), np.random.default_rng(seed)
     observations, actions = [], []
     for episode in range(2):
@@ -244,7 +245,7 @@ def cloned_actor(learner, seed=0):
     y = torch.as_tensor(np.concatenate(actions), dtype=torch.float32)
     optimizer = torch.optim.Adam(learner.actor.parameters(), lr=1e-3)
     generator = torch.Generator().manual_seed(seed)
-    for _ in range(3000):
+    for _ in range(1000):
         batch = torch.randint(0, len(x), (256,), generator=generator)
         loss = ((learner.actor(learner.normalizer(x[batch])) - y[batch]) ** 2).mean()
         optimizer.zero_grad()
