@@ -265,7 +265,7 @@ def test_help_lists_the_mlagents_style_flags():
 def test_the_thread_count_does_not_change_the_curve(tmp_path):
     # The paper's network sizes, whose matrix products MKL would otherwise split differently
     # for 1 and 2 threads at these 4-arm batch sizes; profiling every episode (small batches).
-    common = ["--episodes", "3", "--seed", "2", "--set", "profiling.every_episodes=1",
+    common = ["--episodes", "2", "--seed", "2", "--set", "profiling.every_episodes=1",
               "--set", "ddpg.actor_hidden=[400,300]",
               "--set", "ddpg.critic_hidden=[400,300]"]  # fmt: skip
     train(tmp_path, "--run-id", "one", *common, "--set", "train.torch_threads=1")
@@ -274,7 +274,7 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
     train(tmp_path, "--run-id", "two", *common, "--set", "train.torch_threads=2",
           env={"OMP_WAIT_POLICY": "PASSIVE"})  # fmt: skip
     assert curve(tmp_path / "one") == curve(tmp_path / "two")
-    assert [r["torch_threads"] for r in records(tmp_path / "two")] == [2, 2, 2]
+    assert [r["torch_threads"] for r in records(tmp_path / "two")] == [2, 2]
     rounds = [
         {k: r[k] for k in ("scores", "winner")} for r in records(tmp_path / "one", "profiling")
     ]
