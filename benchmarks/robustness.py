@@ -44,6 +44,22 @@ def report(run: Path, speeds: tuple[float, ...], episodes: int) -> dict[str, dic
     return out
 
 
+def paired(trials: dict[str, dict], b: str, a: str, speed: float) -> str:
+    """``b`` minus ``a`` at one goal speed over the seeds both have: mean [95% t interval]."""
+    from scipy import stats
+
+    def means(setting: str) -> dict[str, float]:
+        return {k.split("/")[1]: t[f"{speed:g}"]["mean"] for k, t in trials.items()
+                if k.startswith(setting + "/")}  # fmt: skip
+
+    of_a, of_b = means(a), means(b)
+    diff = np.array([of_b[seed] - of_a[seed] for seed in sorted(of_a.keys() & of_b.keys())])
+    if len(diff) < 2:
+        return f"{speed:g} {diff.mean():+.2f}" if len(diff) else f"{speed:g} -"
+    half = stats.t.ppf(0.975, len(diff) - 1) * diff.std(ddof=1) / np.sqrt(len(diff))
+    return f"{speed:g} {diff.mean():+.2f} [{diff.mean() - half:+.2f}, {diff.mean() + half:+.2f}]"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sweeps", type=Path, nargs="+", help="results/<sweep name> folders")
@@ -64,7 +80,7 @@ def main() -> None:
                 continue
             trials[key] = report(folder, SPEEDS, args.episodes)
             print(key, json.dumps(trials[key]), flush=True)
-    settings = sorted({k.split("/")[0] for k in trials})
+    settings = [s.name for s in args.sweeps if any(k.startswith(s.name + "/") for k in trials)]
     print(f"\n| goal speed | {' | '.join(settings)} |")
     print("|---" * (len(settings) + 1) + "|")
     table = {}
@@ -75,6 +91,13 @@ def main() -> None:
             table.setdefault(setting, []).append(means)
             cells.append(f"{np.mean(means):.2f} +- {np.std(means):.2f} ({len(means)})")
         print(f"| {speed:g} | {' | '.join(cells)} |")
+    print(
+        "\npaired by seed (the same train.seed: the same initial networks), the mean "
+        "difference and its 95% t interval:"
+    )
+    for i, a in enumerate(settings):
+        for b in settings[i + 1 :]:
+            print(f"  {b} - {a}: " + ", ".join(paired(trials, b, a, speed) for speed in SPEEDS))
     if args.json:
         out = {"episodes": args.episodes, "seed": EVAL_SEED, "speeds": SPEEDS, "trials": trials}
         args.json.write_text(json.dumps(out, indent=1) + "\n")
