@@ -19,9 +19,10 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
   outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
   of the critic and actor losses; TD3 adds a second critic's).
 
-``update / explicit`` is then what autograd, Adam and the bookkeeping cost; ``explicit /
-floor`` what the products cost more, and the work between them, in a chain of dependent
-products on fresh data than repeated on data in cache.
+``update / explicit`` is then what Adam, the soft updates and the bookkeeping cost (and, before
+the learner took its gradients by hand, autograd); ``explicit / floor`` what the products cost
+more, and the work between them, in a chain of dependent products on fresh data than repeated
+on data in cache.
 """
 
 from __future__ import annotations

@@ -9,8 +9,10 @@ replay buffer and one set of networks. The update reads as in the papers:
     actor_loss = -Q(obs, actor(obs)).mean()
 
 TD3 adds twin critics (the smaller target Q), target policy smoothing (clipped noise on the
-target action) and delayed actor and target updates. It knows no environment and no logging
-backend: :meth:`Learner.update` returns its metrics as a dict.
+target action) and delayed actor and target updates. The gradients of the two losses are
+taken by hand (:mod:`reacher_agent.ddpg.backprop`: autograd's kernels and bits, without its
+graph). It knows no environment and no logging backend: :meth:`Learner.update` returns its
+metrics as a dict.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import torch
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg import backprop
 from reacher_agent.ddpg.adam import FusedAdam
 from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
 from reacher_agent.ddpg.replay import Batch
@@ -84,6 +87,7 @@ class Learner:
         """Fold newly seen raw observations ``[n, obs_dim]`` into the normalizer."""
         self.normalizer.update(obs)
 
+    @torch.no_grad()  # the gradients are taken by hand (backprop's docstring has why)
     def update(self, batch: Batch) -> dict[str, float]:
         """One gradient step on ``batch``; returns the losses and the mean Q."""
         cfg = self.config
@@ -93,40 +97,47 @@ class Learner:
         reward = self._tensor(batch.reward) * cfg.reward_scale
         terminated = self._tensor(batch.terminated)
 
-        with torch.no_grad():
-            next_action = self.target_actor(next_obs)
-            if self.td3:
-                noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
-                noise = (noise * cfg.target_noise).clamp(
-                    -cfg.target_noise_clip, cfg.target_noise_clip
-                )
-                next_action = (next_action + noise).clamp(-1.0, 1.0)
-            next_q = self.target_critics[0](next_obs, next_action)
-            if self.td3:  # the smaller of the twin targets
-                next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
-            # a truncated transition has terminated = 0: its target bootstraps
-            q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
+        next_action = self.target_actor(next_obs)
+        if self.td3:
+            noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
+            noise = (noise * cfg.target_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
+            next_action = (next_action + noise).clamp(-1.0, 1.0)
+        next_q = self.target_critics[0](next_obs, next_action)
+        if self.td3:  # the smaller of the twin targets
+            next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
+        # a truncated transition has terminated = 0: its target bootstraps
+        q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
 
-        q_values = [critic(obs, action) for critic in self.critics]
+        # critic_loss = mse(Q(obs, action), q_target), summed over the critics; its gradient
+        q_values = []
+        for critic in self.critics:
+            outputs = backprop.forward(critic.net, torch.cat([obs, action], dim=-1))
+            q_values.append(outputs[-1].squeeze(-1))
+            backprop.backward(critic.net, outputs, backprop.mse_grad(q_values[-1], q_target))
         critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
-        self.critic_optimizer.zero_grad()
-        critic_loss.backward()
         self.critic_optimizer.step()
         self.updates += 1
 
-        metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].detach().mean().item()}
+        metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].mean().item()}
         if self.updates % (cfg.policy_delay if self.td3 else 1) == 0:
-            # The actor's gradient flows through the critic; the critic's own weight gradients
-            # are not needed here, and skipping them saves about a fifth of the update.
-            self.critics[0].requires_grad_(False)
-            actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
-            self.actor_optimizer.zero_grad()
-            actor_loss.backward()
+            # actor_loss = -Q(obs, actor(obs)).mean(), with the critic just updated: its
+            # gradient flows back through the critic to its action input (the critic's own
+            # weight gradients are not needed), through the tanh, then through the actor
+            actor_outputs = backprop.forward(self.actor.net, obs)
+            new_action = torch.tanh(actor_outputs[-1])
+            critic = self.critics[0]
+            outputs = backprop.forward(critic.net, torch.cat([obs, new_action], dim=-1))
+            q = outputs[-1].squeeze(-1)
+            grad = backprop.backward(
+                critic.net, outputs, backprop.negative_mean_grad(q), weights=False, inputs=True
+            )
+            assert grad is not None
+            grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
+            backprop.backward(self.actor.net, actor_outputs, grad)
             self.actor_optimizer.step()
-            self.critics[0].requires_grad_(True)
             soft_update(self.target_actor, self.actor, cfg.tau)
             soft_update(self.target_critics, self.critics, cfg.tau)
-            metrics["actor_loss"] = actor_loss.item()
+            metrics["actor_loss"] = (-q.mean()).item()
         return metrics
 
     # -- what reward profiling and checkpoints see -------------------------------------------

@@ -1,0 +1,115 @@
+"""The hand-written backward pass: autograd's gradients bit for bit, for single networks and
+for whole DDPG and TD3 updates against the same update taken by autograd."""
+
+import numpy as np
+import pytest
+import torch
+from test_learner import OBS, batch
+from torch import nn
+
+from reacher_agent.config import DDPGConfig
+from reacher_agent.ddpg import backprop
+from reacher_agent.ddpg.learner import Learner, soft_update
+from reacher_agent.ddpg.networks import mlp
+
+
+def autograd_update(self, b):
+    """Learner.update as it was before the gradients were written out: autograd's."""
+    cfg = self.config
+    obs = self.normalizer(self._tensor(b.obs))
+    next_obs = self.normalizer(self._tensor(b.next_obs))
+    action, terminated = self._tensor(b.action), self._tensor(b.terminated)
+    reward = self._tensor(b.reward) * cfg.reward_scale
+    with torch.no_grad():
+        next_action = self.target_actor(next_obs)
+        if self.td3:
+            noise = torch.randn(next_action.shape, generator=self.generator)
+            noise = (noise * cfg.target_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
+            next_action = (next_action + noise).clamp(-1.0, 1.0)
+        next_q = self.target_critics[0](next_obs, next_action)
+        if self.td3:
+            next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
+        q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
+    q_values = [critic(obs, action) for critic in self.critics]
+    critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
+    self.critic_optimizer.zero_grad()
+    critic_loss.backward()
+    self.critic_optimizer.step()
+    self.updates += 1
+    metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].detach().mean().item()}
+    if self.updates % (cfg.policy_delay if self.td3 else 1) == 0:
+        self.critics[0].requires_grad_(False)
+        actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
+        self.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        self.critics[0].requires_grad_(True)
+        soft_update(self.target_actor, self.actor, cfg.tau)
+        soft_update(self.target_critics, self.critics, cfg.tau)
+        metrics["actor_loss"] = actor_loss.item()
+    return metrics
+
+
+@pytest.mark.parametrize("sizes", [[7, 1], [7, 16, 1], [37, 40, 30, 1], [33, 40, 30, 20, 4]])
+def test_the_gradients_are_autograds_bit_for_bit(sizes):
+    torch.manual_seed(0)
+    net = mlp(sizes)
+    x = torch.randn(64, sizes[0], requires_grad=True)
+    weight = torch.randn(64, sizes[-1])
+    (net(x) * weight).sum().backward()  # d loss / d output = weight
+    expected = [p.grad.clone() for p in net.parameters()]
+    for p in net.parameters():
+        p.grad = None
+    with torch.no_grad():
+        outputs = backprop.forward(net, x.detach())
+        assert torch.equal(outputs[-1], net(x.detach()))
+        grad_x = backprop.backward(net, outputs, weight, inputs=True)
+    assert torch.equal(grad_x, x.grad)
+    for p, e in zip(net.parameters(), expected, strict=True):
+        assert p.grad.shape == p.shape and torch.equal(p.grad, e)
+
+
+def test_without_weights_only_the_input_gradient_is_taken():
+    net = mlp([5, 8, 1])
+    with torch.no_grad():
+        outputs = backprop.forward(net, torch.randn(4, 5))
+        grad_x = backprop.backward(net, outputs, torch.ones(4, 1), weights=False, inputs=True)
+        assert grad_x.shape == (4, 5)
+        assert all(p.grad is None for p in net.parameters())
+        assert backprop.backward(net, outputs, torch.ones(4, 1)) is None  # weights only
+    assert all(p.grad.shape == p.shape for p in net.parameters())
+
+
+def test_the_loss_gradients_are_autograds():
+    q = torch.randn(32, requires_grad=True)
+    target = torch.randn(32)
+    nn.functional.mse_loss(q, target).backward()
+    assert torch.equal(backprop.mse_grad(q.detach(), target), q.grad[:, None])
+    q.grad = None
+    (-q.mean()).backward()
+    assert torch.equal(backprop.negative_mean_grad(q.detach()), q.grad[:, None])
+    z = torch.randn(32, requires_grad=True)
+    torch.tanh(z).backward(q.detach())
+    assert torch.equal(backprop.tanh_grad(q.detach(), torch.tanh(z).detach()), z.grad)
+
+
+@pytest.mark.parametrize("normalization", ["fixed", "running"])
+@pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
+def test_whole_updates_are_autograds_bit_for_bit(algorithm, normalization):
+    config = DDPGConfig(algorithm=algorithm, obs_normalization=normalization,
+                        actor_hidden=[32, 24], critic_hidden=[32, 24])  # fmt: skip
+    scale = np.full(OBS, 2.0, dtype=np.float32)
+    ours, theirs = (Learner(config, OBS, 2, scale, torch.device("cpu"), seed=0) for _ in "ab")
+    for i in range(40):
+        b = batch(seed=i, terminated=float(i % 7 == 0))
+        ours.observe(b.obs)
+        theirs.observe(b.obs)
+        assert ours.update(b) == autograd_update(theirs, b)
+    mine, reference = ours.state_dict(), theirs.state_dict()
+    for part in ("actor", "critics", "target_actor", "target_critics"):
+        for name, tensor in mine[part].items():
+            assert torch.equal(tensor, reference[part][name]), (part, name)
+    for part in ("actor_optimizer", "critic_optimizer"):
+        for i, state in mine[part]["state"].items():
+            for name, tensor in state.items():
+                assert torch.equal(tensor, reference[part]["state"][i][name]), (part, i, name)
