@@ -60,6 +60,7 @@ def main() -> None:
         tmp = Path(tmp_name)
         build = str(install(tmp / "build"))
         pipelined = ["--set", "train.pipeline=true"]
+        unpipelined = ["--set", "train.pipeline=false"]  # a build would pipeline by default
         settings: dict[str, tuple[Path, list[str]]] = {}
         if args.baseline:
             baseline = tmp / "baseline"
@@ -67,9 +68,9 @@ def main() -> None:
                             args.baseline], check=True, capture_output=True)  # fmt: skip
             settings["baseline"] = (baseline, [])
         settings |= {
-            "direct": (ROOT, []),
+            "direct": (ROOT, unpipelined),
             "direct, pipelined": (ROOT, pipelined),
-            "build": (ROOT, ["--unity-binary", build]),
+            "build": (ROOT, ["--unity-binary", build, *unpipelined]),
             "build, pipelined": (ROOT, ["--unity-binary", build, *pipelined]),
         }
         busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None

@@ -44,8 +44,8 @@ def autograd_update(self, b):
         actor_loss.backward()
         self.actor_optimizer.step()
         self.critics[0].requires_grad_(True)
-        soft_update(self.target_actor, self.actor, cfg.tau)
-        soft_update(self.target_critics, self.critics, cfg.tau)
+        for target, source in (self.target_actor, self.actor), (self.target_critics, self.critics):
+            soft_update(list(target.parameters()), list(source.parameters()), cfg.tau)
         metrics["actor_loss"] = actor_loss.item()
     return metrics
 

@@ -33,7 +33,7 @@ def batch(n=32, seed=0, terminated=0.0):
 def test_soft_update_moves_targets_by_tau():
     source, target = Actor(OBS, ACT, [8]), Actor(OBS, ACT, [8])
     before = [p.clone() for p in target.parameters()]
-    soft_update(target, source, 0.25)
+    soft_update(list(target.parameters()), list(source.parameters()), 0.25)
     for t, b, s in zip(target.parameters(), before, source.parameters(), strict=True):
         torch.testing.assert_close(t, 0.75 * b + 0.25 * s)
 

@@ -18,6 +18,7 @@ metrics as a dict.
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -31,10 +32,12 @@ from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
 from reacher_agent.ddpg.replay import Batch
 
 
-def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
-    """``target <- tau * source + (1 - tau) * target``, parameter by parameter."""
+def soft_update(
+    targets: Sequence[torch.Tensor], sources: Sequence[torch.Tensor], tau: float
+) -> None:
+    """``target <- tau * source + (1 - tau) * target`` for each pair of parameters."""
     with torch.no_grad():
-        for t, s in zip(target.parameters(), source.parameters(), strict=True):
+        for t, s in zip(targets, sources, strict=True):
             t.lerp_(s, tau)
 
 
@@ -71,6 +74,10 @@ class Learner:
         )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
+        # the soft updates' parameters, listed once (Module.parameters() walks the modules
+        # each time: 0.05 ms an update)
+        self.soft_targets = [*self.target_actor.parameters(), *self.target_critics.parameters()]
+        self.soft_sources = [*self.actor.parameters(), *self.critics.parameters()]
         # torch.optim.Adam(fused=True)'s arithmetic, without its start-up and step overhead
         self.actor_optimizer = FusedAdam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optimizer = FusedAdam(self.critics.parameters(), lr=config.critic_lr)
@@ -135,8 +142,7 @@ class Learner:
             grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
             backprop.backward(self.actor.net, actor_outputs, grad)
             self.actor_optimizer.step()
-            soft_update(self.target_actor, self.actor, cfg.tau)
-            soft_update(self.target_critics, self.critics, cfg.tau)
+            soft_update(self.soft_targets, self.soft_sources, cfg.tau)
             metrics["actor_loss"] = (-q.mean()).item()
         return metrics
 
