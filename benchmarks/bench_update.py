@@ -17,7 +17,8 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
   the optimizer's step or the soft update: what is left of an update without them;
 - ``GEMM floor``: the update's matrix products alone, as plain ``torch.mm`` into preallocated
   outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
-  of the critic and actor losses; TD3 adds a second critic's).
+  of the critic and actor losses; TD3 adds a second critic's, and makes the actor loss's
+  products every ``policy_delay``-th call only, as its update does).
 
 ``update / explicit`` is then what Adam, the soft updates and the bookkeeping cost (and, before
 the learner took its gradients by hand, autograd); ``explicit / floor`` what the products cost
@@ -40,8 +41,12 @@ from reacher_agent.ddpg import Learner, ReplayBuffer
 from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE
 
 
-def gemm_shapes(cfg: DDPGConfig, obs: int, act: int, td3: bool) -> list[tuple[int, int, int]]:
-    """(m, k, n) of every matrix product of one update: ``[m, k] @ [k, n]``."""
+def gemm_shapes(
+    cfg: DDPGConfig, obs: int, act: int, td3: bool
+) -> tuple[list[tuple[int, int, int]], list[tuple[int, int, int]]]:
+    """(m, k, n) of every matrix product of one update, ``[m, k] @ [k, n]``: those of the
+    critic loss (every update), and those of the actor loss (every ``policy_delay``-th for
+    TD3)."""
     b = cfg.batch_size
     actor = [obs, *cfg.actor_hidden, act]
     critic = [obs + act, *cfg.critic_hidden, 1]
@@ -61,9 +66,9 @@ def gemm_shapes(cfg: DDPGConfig, obs: int, act: int, td3: bool) -> list[tuple[in
 
     shapes = forward(actor) + critics * forward(critic)  # the target: next action, next Q
     shapes += critics * (forward(critic) + backward(critic, True, False))  # the critic loss
-    shapes += forward(actor) + forward(critic)  # the actor loss: Q(s, actor(s))
-    shapes += backward(critic, False, True) + backward(actor, True, False)
-    return shapes
+    actor_loss = forward(actor) + forward(critic)  # Q(s, actor(s))
+    actor_loss += backward(critic, False, True) + backward(actor, True, False)
+    return shapes, actor_loss
 
 
 def mlp_forward(weights, x: torch.Tensor) -> list[torch.Tensor]:
@@ -151,12 +156,19 @@ def main() -> None:
     with_torch_optim.critic_optimizer = torch.optim.Adam(
         with_torch_optim.critics.parameters(), lr=cfg.critic_lr, fused=True
     )
-    shapes = gemm_shapes(cfg, OBS_DIM, ACT_DIM, args.algorithm == "td3")
-    gemms = [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n in shapes]
-    flops = sum(2 * m * k * n for m, k, n in shapes)
+    critic_shapes, actor_shapes = gemm_shapes(cfg, OBS_DIM, ACT_DIM, args.algorithm == "td3")
+    delay = cfg.policy_delay if args.algorithm == "td3" else 1
+    shapes = critic_shapes + actor_shapes
+    critic_gemms, actor_gemms = (
+        [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n in part]
+        for part in (critic_shapes, actor_shapes)
+    )
+    flops = sum(2 * m * k * n for m, k, n in critic_shapes)
+    flops += sum(2 * m * k * n for m, k, n in actor_shapes) / delay  # per update, on average
+    calls = iter(range(1, 1 << 62))
 
-    def floor() -> None:
-        for a, b, out in gemms:
+    def floor() -> None:  # as the update: the actor loss's products every delay-th call
+        for a, b, out in critic_gemms + (actor_gemms if next(calls) % delay == 0 else []):
             torch.mm(a, b, out=out)
 
     cases = {
@@ -168,7 +180,8 @@ def main() -> None:
         "GEMM floor": floor,
     }  # fmt: skip
     print(f"{args.algorithm}, batch {cfg.batch_size}, actor {cfg.actor_hidden}, critic "
-          f"{cfg.critic_hidden}: {len(shapes)} matrix products, {flops / 1e6:.1f} MFLOP per "
+          f"{cfg.critic_hidden}: {len(shapes)} matrix products (those of the actor loss every "
+          f"{delay}), {flops / 1e6:.1f} MFLOP per "
           f"update; torch {torch.__version__}, {torch.backends.cpu.get_cpu_capability()} "
           f"kernels, MKL_CBWR={os.environ.get('MKL_CBWR')}")  # fmt: skip
     for threads in args.threads:
