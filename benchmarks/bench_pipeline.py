@@ -4,6 +4,7 @@ against a checkout of an earlier commit, side by side in one run (issue 23).
     python benchmarks/bench_pipeline.py --baseline 0185361            # as in BENCHMARKS.md
     python benchmarks/bench_pipeline.py --baseline 0185361 --busy     # beside one busy process
     python benchmarks/bench_pipeline.py --episodes 4 --rounds 1       # quicker
+    python benchmarks/bench_pipeline.py --baseline 0185361 --only baseline direct --rounds 4
 
 Each setting is a default ``reacher-train`` run of ``--episodes`` episodes (the stand-in, the
 default config, Rerun off), started in turn, ``--rounds`` times (so that drift on a shared
@@ -55,6 +56,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="of each run (the first warms up)")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--busy", action="store_true", help="beside one busy process")
+    parser.add_argument(
+        "--only", nargs="+", metavar="SETTING", help="these settings only, e.g. baseline direct"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -73,6 +77,11 @@ def main() -> None:
             "build": (ROOT, ["--unity-binary", build, *unpipelined]),
             "build, pipelined": (ROOT, ["--unity-binary", build, *pipelined]),
         }
+        if args.only:
+            unknown = set(args.only) - set(settings)
+            if unknown:
+                parser.error(f"unknown settings {sorted(unknown)}; known: {list(settings)}")
+            settings = {name: settings[name] for name in settings if name in args.only}
         busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
         try:
             times: dict[str, list[float]] = {name: [] for name in settings}

@@ -63,8 +63,9 @@ trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
 # wins) points there.
 RUN=(buildah "${STORE[@]}" run --isolation chroot --user 1000:1000
      --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" --)
-COMMAND=(reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume auto
-         --set train.torch_threads=2)
+# torch's threads as a user's container gets them: adapted to the free cores (a fixed 2 collapsed
+# beside busy neighbours, BENCHMARKS.md)
+COMMAND=(reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume auto)
 "${RUN[@]}" "${COMMAND[@]}" &
 TRAINING=$!
 until grep -q '"event":"episode"' "$RESULTS/docker/metrics.jsonl" 2>/dev/null; do sleep 0.5; done
