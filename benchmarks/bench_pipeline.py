@@ -25,6 +25,7 @@ pass'`` beside all of them.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import subprocess
 import sys
@@ -100,7 +101,7 @@ def main() -> None:
           + ": median learning episode (s)")  # fmt: skip
     for name, value in median.items():
         print(f"  {name:18s} {value:6.2f}  ({len(times[name])} episodes)")
-    best_direct = min(("direct", "direct, pipelined"), key=median.get)
+    best_direct = min(("direct", "direct, pipelined"), key=lambda k: median.get(k, math.inf))
     ratios = {
         "direct / baseline": ("direct", "baseline"),
         "best direct / baseline": (best_direct, "baseline"),
