@@ -7,6 +7,7 @@ needs real time to load, so the caller polls screenshots rather than taking one 
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import json
 import shutil
@@ -53,7 +54,10 @@ class Browser:
              f"--user-data-dir={self.profile}", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
-        self.ws = connect(self._page_socket(), max_size=64 * 2**20, open_timeout=30)
+        self._closing = contextlib.ExitStack()  # websockets' connect is a context manager
+        self.ws = self._closing.enter_context(
+            connect(self._page_socket(), max_size=64 * 2**20, open_timeout=30)
+        )
         self._id = 0
 
     def _page_socket(self) -> str:
@@ -89,7 +93,7 @@ class Browser:
 
     def close(self) -> None:
         try:
-            self.ws.close()
+            self._closing.close()
         finally:
             self.proc.terminate()
             self.proc.wait(timeout=10)
