@@ -12,9 +12,9 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
 - ``update, torch.optim``: the same with ``torch.optim.Adam(fused=True)`` in place of the
   learner's ``FusedAdam`` (the same kernel and bits; what torch.optim's wrapper costs);
-- ``explicit``: (DDPG) the update's gradients written out by hand on the learner's own
-  weights and the batch, as the data flows (forward, ReLU masks, backward), without autograd,
-  the optimizer's step or the soft update: what is left of an update without them;
+- ``explicit``: (DDPG) the update's gradients alone, taken as the learner takes them
+  (``reacher_agent.ddpg.backprop``: forward, ReLU masks, backward, no autograd) on its own
+  weights and the batch, without the optimizer's steps, the soft update or the metrics;
 - ``GEMM floor``: the update's matrix products alone, as plain ``torch.mm`` into preallocated
   outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
   of the critic and actor losses; TD3 adds a second critic's, and makes the actor loss's
@@ -29,6 +29,7 @@ on data in cache.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import time
@@ -37,7 +38,7 @@ import numpy as np
 import torch
 
 from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg import Learner, ReplayBuffer
+from reacher_agent.ddpg import Learner, ReplayBuffer, backprop
 from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE
 
 
@@ -71,57 +72,28 @@ def gemm_shapes(
     return shapes, actor_loss
 
 
-def mlp_forward(weights, x: torch.Tensor) -> list[torch.Tensor]:
-    """Every layer's output, ``x`` first (ReLU between layers, none after the last)."""
-    outputs = [x]
-    for i, (w, b) in enumerate(weights):
-        y = torch.addmm(b, outputs[-1], w.t())
-        outputs.append(y.relu_() if i < len(weights) - 1 else y)
-    return outputs
-
-
-def mlp_backward(weights, outputs, grad, weight_grads: bool = True):
-    """The gradient at the input of the first layer, and each layer's weight and bias
-    gradients (the products autograd makes)."""
-    grads = []
-    for i in reversed(range(len(weights))):
-        if i < len(weights) - 1:
-            grad = grad * (outputs[i + 1] > 0)
-        if weight_grads:
-            grads.append((grad.t().mm(outputs[i]), grad.sum(0)))
-        if i > 0 or not weight_grads:
-            grad = grad.mm(weights[i][0])
-    return grad, grads
-
-
-def explicit_gradients(learner: Learner, batch, cfg: DDPGConfig):
-    """DDPG's critic and actor gradients by hand (see the module's docstring), each network's
-    ``(weight, bias)`` pairs from its last layer to its first."""
-
-    def layers(net):
-        return [(m.weight.detach(), m.bias.detach()) for m in net.net
-                if isinstance(m, torch.nn.Linear)]  # fmt: skip
-
-    actor, critic = layers(learner.actor), layers(learner.critics[0])
-    target_actor, target_critic = layers(learner.target_actor), layers(learner.target_critics[0])
+def explicit_gradients(learner: Learner, batch, cfg: DDPGConfig) -> None:
+    """DDPG's critic and actor gradients, taken as the learner takes them
+    (:mod:`reacher_agent.ddpg.backprop`) into the parameters' ``.grad``: the update without
+    its optimizer steps, soft update and metrics."""
     obs = learner.normalizer(torch.as_tensor(batch.obs))
     next_obs = learner.normalizer(torch.as_tensor(batch.next_obs))
-    action, n = torch.as_tensor(batch.action), len(batch.obs)
+    action = torch.as_tensor(batch.action)
+    actor, critic = learner.actor.net, learner.critics[0].net
     with torch.no_grad():
-        next_action = mlp_forward(target_actor, next_obs)[-1].tanh()
-        next_q = mlp_forward(target_critic, torch.cat([next_obs, next_action], 1))[-1]
-        reward = torch.as_tensor(batch.reward)[:, None] * cfg.reward_scale
-        q_target = reward + cfg.gamma * (1.0 - torch.as_tensor(batch.terminated)[:, None]) * next_q
-        outputs = mlp_forward(critic, torch.cat([obs, action], 1))
-        _, critic_grads = mlp_backward(critic, outputs, (2.0 / n) * (outputs[-1] - q_target))
-        actor_outputs = mlp_forward(actor, obs)
-        new_action = actor_outputs[-1].tanh()
-        outputs = mlp_forward(critic, torch.cat([obs, new_action], 1))
-        grad, _ = mlp_backward(critic, outputs, torch.full((n, 1), -1.0 / n), weight_grads=False)
-        _, actor_grads = mlp_backward(
-            actor, actor_outputs, grad[:, obs.shape[1] :] * (1 - new_action**2)
-        )
-    return critic_grads, actor_grads
+        next_q = learner.target_critics[0](next_obs, learner.target_actor(next_obs))
+        reward = torch.as_tensor(batch.reward) * cfg.reward_scale
+        q_target = reward + cfg.gamma * (1.0 - torch.as_tensor(batch.terminated)) * next_q
+        outputs = backprop.forward(critic, torch.cat([obs, action], 1))
+        backprop.backward(critic, outputs, backprop.mse_grad(outputs[-1].squeeze(-1), q_target))
+        actor_outputs = backprop.forward(actor, obs)
+        new_action = torch.tanh(actor_outputs[-1])
+        outputs = backprop.forward(critic, torch.cat([obs, new_action], 1))
+        q_grad = backprop.negative_mean_grad(outputs[-1].squeeze(-1))
+        grad = backprop.backward(critic, outputs, q_grad, weights=False, inputs=True)
+        assert grad is not None
+        grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
+        backprop.backward(actor, actor_outputs, grad)
 
 
 def timed(fn, steps: int) -> float:
@@ -165,7 +137,7 @@ def main() -> None:
     )
     flops = sum(2 * m * k * n for m, k, n in critic_shapes)
     flops += sum(2 * m * k * n for m, k, n in actor_shapes) / delay  # per update, on average
-    calls = iter(range(1, 1 << 62))
+    calls = itertools.count(1)
 
     def floor() -> None:  # as the update: the actor loss's products every delay-th call
         for a, b, out in critic_gemms + (actor_gemms if next(calls) % delay == 0 else []):

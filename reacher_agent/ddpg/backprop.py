@@ -14,7 +14,7 @@ BENCHMARKS.md). What is written here is only the walk, not new arithmetic: every
 element-wise step is the kernel autograd's own backward formulas call (``addmm``'s, and
 ``threshold_backward``, ``tanh_backward``, ``mse_loss_backward``), on tensors of the same
 shapes and layouts, so the gradients are autograd's bit for bit (tests/test_backprop.py
-compares them on random networks, and tests/test_learner.py whole updates of DDPG and TD3).
+compares them on random networks, and whole updates of DDPG and TD3).
 """
 
 from __future__ import annotations
