@@ -16,14 +16,18 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
+from reacher_agent import cpu_paths
 
-from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg import Learner
-from reacher_agent.onnx_model import OnnxPolicy, export_policy
-from unity_env.spec import OBS_SCALE
-from unity_env.standin import StandinReacher
+cpu_paths.choose("machine")  # this program's code paths, before torch loads
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from reacher_agent.config import DDPGConfig  # noqa: E402
+from reacher_agent.ddpg import Learner  # noqa: E402
+from reacher_agent.onnx_model import OnnxPolicy, export_policy  # noqa: E402
+from unity_env.spec import OBS_SCALE  # noqa: E402
+from unity_env.standin import StandinReacher  # noqa: E402
 
 
 def main() -> None:

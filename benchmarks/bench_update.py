@@ -3,6 +3,11 @@ on 1 and 2 torch threads (issue 23).
 
     python benchmarks/bench_update.py                  # the default learner: batch 128, [400, 300]
     python benchmarks/bench_update.py --algorithm td3
+    python benchmarks/bench_update.py --reproducibility every_cpu --threads 1
+
+The code paths are ``train.reproducibility``'s (``machine``, each CPU's fastest, by default;
+``reacher_agent.cpu_paths``), chosen before torch loads; under ``machine`` an ``MKL_CBWR`` or
+``ATEN_CPU_CAPABILITY`` set in the environment is kept.
 
 Three figures per thread count, each the median over ``--blocks`` interleaved blocks of
 ``--steps`` calls (so that drift on a shared machine cancels):
@@ -30,9 +35,15 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import os
 import statistics
+import sys
 import time
+
+from reacher_agent import cpu_paths
+
+if __name__ == "__main__":  # the program chooses the code paths, before torch loads
+    cpu_paths.choose(sys.argv[sys.argv.index("--reproducibility") + 1]
+                     if "--reproducibility" in sys.argv else "machine")  # fmt: skip
 
 import numpy as np
 import torch
@@ -109,6 +120,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--blocks", type=int, default=15)
     parser.add_argument("--steps", type=int, default=40)
+    parser.add_argument("--reproducibility", choices=cpu_paths.CHOICES, default="machine",
+                        help="the code paths (train.reproducibility)")  # fmt: skip
     args = parser.parse_args()
     cfg = DDPGConfig(algorithm=args.algorithm)
     learner = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
@@ -155,7 +168,7 @@ def main() -> None:
           f"{cfg.critic_hidden}: {len(shapes)} matrix products (those of the actor loss every "
           f"{delay}), {flops / 1e6:.1f} MFLOP per "
           f"update; torch {torch.__version__}, {torch.backends.cpu.get_cpu_capability()} "
-          f"kernels, MKL_CBWR={os.environ.get('MKL_CBWR')}")  # fmt: skip
+          f"kernels, MKL {cpu_paths.mkl_branch()}")  # fmt: skip
     for threads in args.threads:
         torch.set_num_threads(threads)
         for fn in cases.values():

@@ -43,14 +43,18 @@ import sys
 import time
 from pathlib import Path
 
-import torch
+from reacher_agent import cpu_paths
 
-from reacher_agent.cli import EVAL_SEED
-from reacher_agent.config import build_config, read_yaml
-from reacher_agent.paths import RunPaths
-from reacher_agent.selection import saved_models, select
-from reacher_agent.study import paired
-from reacher_agent.trained import evaluate_models
+cpu_paths.choose("machine")  # this program's code paths, before torch loads
+
+import torch  # noqa: E402
+
+from reacher_agent.cli import EVAL_SEED  # noqa: E402
+from reacher_agent.config import build_config, read_yaml  # noqa: E402
+from reacher_agent.paths import RunPaths  # noqa: E402
+from reacher_agent.selection import saved_models, select  # noqa: E402
+from reacher_agent.study import paired  # noqa: E402
+from reacher_agent.trained import evaluate_models  # noqa: E402
 
 MODEL = "Reacher.onnx"
 FINAL_SEED = EVAL_SEED  # reacher-eval's default, which the sweep's final_eval uses

@@ -20,6 +20,7 @@ from pydantic import (
     Field,
     Tag,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -153,6 +154,10 @@ class TrainConfig(_Section):
     # 0: adapt to the load, one thread per core that other processes leave free (at most
     # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
     torch_threads: NonNegativeInt = 0
+    # machine: each CPU's fastest code paths; the same seed gives the same curve on this
+    # machine for any load. every_cpu: the same curve on every x86-64 CPU with AVX2, Intel or
+    # AMD, slower and on one thread (reacher_agent.cpu_paths says which paths and why)
+    reproducibility: Literal["machine", "every_cpu"] = "machine"
     # step the environment while the learner makes the updates due after the decision before
     # (one update of policy lag; the same seed still gives the same curve). auto: where the
     # environment runs in processes of its own anyway (a Unity build, --num-envs above 1)
@@ -171,6 +176,18 @@ class TrainConfig(_Section):
         if isinstance(value, bool) or value == "auto":
             return value
         raise ValueError("must be true, false or auto")
+
+    @field_validator("reproducibility")
+    @classmethod
+    def _one_thread_for_every_cpu(cls, value: str, info: ValidationInfo) -> str:
+        threads = info.data.get("torch_threads", 0)
+        if value == "every_cpu" and threads > 1:
+            raise ValueError(
+                f"every_cpu computes on one thread (MKL's compatible branch repeats only at a "
+                f"fixed thread count), but train.torch_threads is {threads}: set that to 0 or "
+                "1, or use reproducibility machine"
+            )
+        return value
 
 
 class CheckpointConfig(_Section):

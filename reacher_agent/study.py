@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from reacher_agent import cpu_paths
 from reacher_agent.config import Config, build_config, read_yaml
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.paths import RunPaths
@@ -56,6 +57,9 @@ class RunRecord:
     config: Config
     point: dict[str, Any] = field(default_factory=dict)  # its grid values (a sweep's trial)
     final_eval: float | None = None  # the final policy's deterministic return
+    # the code paths of each start (cpu_paths.paths_key of its host records; none before
+    # runs recorded them)
+    paths: frozenset[tuple[Any, ...]] = frozenset()
 
     @property
     def seed(self) -> int:
@@ -88,6 +92,7 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         config=build_config(read_yaml(run.config)),
         point=info.get("point", {}),
         final_eval=info.get("final_eval"),
+        paths=frozenset(cpu_paths.paths_key(r) for r in records if r["event"] == "host"),
     )
 
 
@@ -181,6 +186,16 @@ def paired(differences: Sequence[float], seed: int = 0) -> dict[str, Any]:
     return out
 
 
+def different_paths(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> list[int]:
+    """The seeds whose runs here and in ``base`` computed on different code paths (their
+    ``host`` records), so that their difference includes the CPUs' (``reacher_agent.cpu_paths``;
+    ``train.reproducibility: every_cpu`` pairs runs across machines). Runs that recorded no
+    paths are not counted."""
+    by_seed = {r.seed: r for r in base}
+    return sorted(r.seed for r in runs if r.seed in by_seed and r.paths and by_seed[r.seed].paths
+                  and r.paths != by_seed[r.seed].paths)  # fmt: skip
+
+
 def summarize_groups(
     groups: Mapping[str, Sequence[RunRecord]],
     baseline: str | None = None,
@@ -227,6 +242,11 @@ def summarize_groups(
             row["vs_baseline"] = compare(runs, base)
         row["vs_others"] = {other: compare(runs, groups[other]) for other in against
                             if other != label}  # fmt: skip
+        compared = {**({"baseline": base} if "vs_baseline" in row else {}),
+                    **{other: groups[other] for other in row["vs_others"]}}  # fmt: skip
+        row["different_paths"] = {other: seeds for other, rs in compared.items()
+                                  if (seeds := different_paths(runs, rs))}  # fmt: skip
+        row["resumed_on_other_paths"] = [r.seed for r in runs if len(r.paths) > 1]
         table[label] = row
     return table
 

@@ -37,6 +37,13 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             f"{_fmt([row['margin_mean']], 2)[1:-1]}, max {_fmt([row['margin_max']], 2)[1:-1]}), "
             f"ties kept old {row['ties_to_old']}; overhead {row['overhead_pct']:.2f}%"
         )
+        for against, seeds in row.get("different_paths", {}).items():
+            lines.append(f"    note: vs {against}, the runs of seeds {seeds} computed on different "
+                         "code paths (CPU, MKL branch or torch kernels): their differences "
+                         "include the CPUs'")  # fmt: skip
+        if row.get("resumed_on_other_paths"):
+            lines.append(f"    note: the runs of seeds {row['resumed_on_other_paths']} were "
+                         "resumed on other code paths than they started on")  # fmt: skip
         comparisons = {"baseline": row.get("vs_baseline", {}), **row["vs_others"]}
         for against, metrics in comparisons.items():
             for metric, p in metrics.items():

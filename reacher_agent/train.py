@@ -17,6 +17,7 @@ from typing import Any
 import torch
 
 from reacher_agent import checkpoint as ckpt
+from reacher_agent import cpu_paths
 from reacher_agent.conditions import EnvConditions
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
@@ -50,6 +51,44 @@ def resolve_device(name: str) -> torch.device:
     if device.type == "cuda" and not torch.cuda.is_available():
         raise RunError(f"device {name!r} asked for, but CUDA is not available; use --device cpu")
     return device
+
+
+def govern_threads(config: Config) -> tuple[ThreadGovernor, dict[str, Any]]:
+    """torch's thread count for this run, and where the run computes (its ``host`` record).
+
+    The count adapts to the load only where that cannot change the curve: where MKL's strict
+    mode makes the products the same bits for any thread count. Elsewhere (AMD CPUs; and
+    ``every_cpu`` everywhere) the learner computes on one thread unless
+    ``train.torch_threads`` fixes another count (``reacher_agent.cpu_paths``)."""
+    choice = config.train.reproducibility
+    problem = cpu_paths.mismatch(choice)
+    if problem is not None:
+        raise RunError(problem)
+    host = cpu_paths.describe(choice)
+    any_count = host["products_repeat_for_any_thread_count"] and choice == "machine"
+    requested = config.train.torch_threads or (0 if any_count else 1)
+    threads = ThreadGovernor(requested)
+    host["torch_threads"] = "adaptive" if threads.adaptive else threads.threads
+    where = (f"{host['cpu_model'] or 'this CPU'}: MKL {host['mkl_branch']}, "
+             f"torch {host['torch_cpu_capability']}")  # fmt: skip
+    if choice == "every_cpu":
+        promise = (
+            "the curve repeats on every x86-64 CPU with AVX2 (train.reproducibility every_cpu)"
+        )
+    elif any_count:
+        promise = "the curve repeats on this machine for any thread count and load"
+    elif config.train.torch_threads:
+        promise = (
+            f"MKL has no strict mode here, so the curve repeats on this machine with "
+            f"{threads.threads} threads only"
+        )
+    else:
+        promise = (
+            "MKL has no strict mode here, so the learner computes on one thread and "
+            "the curve repeats on this machine (train.torch_threads fixes another count)"
+        )
+    host["message"] = f"computing on {where}; {promise}"
+    return threads, host
 
 
 def make_arms_env(
@@ -193,7 +232,7 @@ def train(
 ) -> TrainSummary:
     """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then);
     ``note`` goes into the run's records first (what was done about its folder)."""
-    threads = ThreadGovernor(config.train.torch_threads)
+    threads, host = govern_threads(config)
     # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
     # CPUs handle tens of times slower; flushing them to zero changes nothing else.
     torch.set_flush_denormal(True)
@@ -269,6 +308,7 @@ def train(
             env, learner, policy, learning, profiler, sinks, journal, writer,
             TrainSettings.from_config(config), recording_id, conditions,
         )  # fmt: skip
+        sinks.write({"event": "host", **host})
         for message in (note, initialized):
             if message is not None:
                 sinks.write({"event": "note", "message": message})

@@ -3,26 +3,29 @@
 Twenty updates of the default learner (or TD3) on a seeded replay buffer, then 200 decisions of
 the stand-in's 20 arms acting with that learner plus seeded noise. It prints the hash of the
 learner's parameters and of the environment's observations and rewards. Run it on two CPUs, or
-on this one and on an emulated older one (scripts/cpu_paths_check.sh), and compare.
+on an emulated one of another vendor or generation (scripts/cpu_paths_check.sh), and compare.
+The code paths are ``train.reproducibility``'s (reacher_agent.cpu_paths); an MKL_CBWR or
+ATEN_CPU_CAPABILITY set in the environment is kept under ``machine``.
 
-    python scripts/cpu_paths_probe.py [ddpg|td3]
+    python scripts/cpu_paths_probe.py [ddpg|td3] [machine|every_cpu]
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 import sys
 
-import reacher_agent  # noqa: F401  (fixes the code paths before torch loads)
+from reacher_agent import cpu_paths
 
-import numpy as np  # isort: skip
-import torch  # isort: skip
+cpu_paths.choose(sys.argv[2] if len(sys.argv) > 2 else "machine")  # before torch loads
 
-from reacher_agent.config import DDPGConfig  # isort: skip
-from reacher_agent.ddpg import Learner, ReplayBuffer  # isort: skip
-from unity_env import make_env  # isort: skip
-from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE  # isort: skip
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from reacher_agent.config import DDPGConfig  # noqa: E402
+from reacher_agent.ddpg import Learner, ReplayBuffer  # noqa: E402
+from unity_env import make_env  # noqa: E402
+from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE  # noqa: E402
 
 
 def main() -> None:
@@ -53,9 +56,9 @@ def main() -> None:
         steps.update(step.reward.tobytes())
         o = step.obs
     arms.close()
-    paths = {k: os.environ.get(k) for k in ("MKL_CBWR", "ATEN_CPU_CAPABILITY")}
+    host = cpu_paths.describe()
     print(f"{algorithm}: learner {params.hexdigest()[:16]}  env {steps.hexdigest()[:16]}  "
-          f"(torch {torch.backends.cpu.get_cpu_capability()}, {paths})")  # fmt: skip
+          f"(MKL {host['mkl_branch']}, torch {host['torch_cpu_capability']})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,8 +1,23 @@
-"""Shared by every test module: ``unity_env`` first, so that mlagents-envs' protobuf modules are
-rebuilt for the installed protobuf (unity_env.mlagents_protobuf) whatever a test imports first,
-as the console scripts do."""
+"""Shared by every test module. The suite is a program as the console scripts are: it chooses
+the code paths before torch loads (each CPU's fastest, ``train.reproducibility: machine``), and
+imports ``unity_env`` first, so that mlagents-envs' protobuf modules are rebuilt for the
+installed protobuf (unity_env.mlagents_protobuf) whatever a test imports first. The header
+names the CPU and its paths, so that a failure report says where it came from."""
 
-import unity_env  # noqa: F401
+from reacher_agent import cpu_paths
+
+cpu_paths.choose("machine")
+
+import unity_env  # noqa: E402, F401
+
+
+def pytest_report_header(config):
+    host = cpu_paths.describe("machine")
+    repeat = ("any thread count" if host["products_repeat_for_any_thread_count"]
+              else "a fixed thread count only")  # fmt: skip
+    return (f"cpu: {host['cpu_vendor']} {host['cpu_model']}; torch {host['torch_cpu_capability']}, "
+            f"MKL {host['mkl_branch']}: products repeat for {repeat}")  # fmt: skip
+
 
 # The longest test files first: the workers take files in this order (pytest-xdist, one file
 # per worker at a time), and a long file started last keeps one worker busy after the other

@@ -2,6 +2,7 @@
 
 import json
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from reacher_agent import cpu_paths
 from reacher_agent.metrics.jsonl import read_records
 
 BIN = Path(sys.executable).parent
@@ -31,11 +33,18 @@ FAST = [
 SINKS_OFF = ["--rerun", "off", "--set", "tensorboard.enabled=false"]
 
 
+# A command that runs reacher-train on another (emulated) CPU, e.g. "qemu-x86_64 -cpu EPYC-Rome"
+# (scripts/cpu_paths_check.sh): the script then runs as ``python reacher-train``.
+LAUNCHER = shlex.split(os.environ.get("REACHER_TEST_LAUNCHER", ""))
+
+
 def train(tmp_path, *args, check=True, env=None, sinks=False):
-    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST,
+    launch = [*LAUNCHER, sys.executable] if LAUNCHER else []
+    cmd = [*launch, str(BIN / "reacher-train"), "--results-dir", str(tmp_path), *FAST,
            *([] if sinks else SINKS_OFF), *args]  # fmt: skip
     env = {**os.environ, **env} if env else None
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    timeout = 300 if not LAUNCHER else 3600  # an emulated CPU is tens of times slower
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
     if check:
         assert result.returncode == 0, result.stderr
     return result
@@ -263,30 +272,39 @@ def test_help_lists_the_mlagents_style_flags():
 
 
 def test_the_thread_count_does_not_change_the_curve(tmp_path):
+    """The same machine, seed and config: the same curve for the thread counts a run may use.
+    Where MKL's strict mode holds (Intel), 1 and 2 threads; elsewhere (AMD) the count that
+    adapts to the load stays at one thread, and gives what one fixed thread gives."""
     # The paper's network sizes, whose matrix products MKL would otherwise split differently
     # for 1 and 2 threads at these 4-arm batch sizes; profiling every episode (small batches).
     common = ["--episodes", "2", "--seed", "2", "--set", "profiling.every_episodes=1",
               "--set", "ddpg.actor_hidden=[400,300]",
               "--set", "ddpg.critic_hidden=[400,300]"]  # fmt: skip
     train(tmp_path, "--run-id", "one", *common, "--set", "train.torch_threads=1")
-    # Two fixed threads beside the suite's other tests (pytest-xdist) would spin for cores they
-    # don't get (reacher_agent.threads); sleeping threads compute the same bits, without that.
-    train(tmp_path, "--run-id", "two", *common, "--set", "train.torch_threads=2",
-          env={"OMP_WAIT_POLICY": "PASSIVE"})  # fmt: skip
-    assert curve(tmp_path / "one") == curve(tmp_path / "two")
-    assert [r["torch_threads"] for r in records(tmp_path / "two")] == [2, 2]
+    if cpu_paths.describe()["products_repeat_for_any_thread_count"]:
+        # Two fixed threads beside the suite's other tests (pytest-xdist) would spin for cores
+        # they don't get (reacher_agent.threads); sleeping threads compute the same bits.
+        train(tmp_path, "--run-id", "other", *common, "--set", "train.torch_threads=2",
+              env={"OMP_WAIT_POLICY": "PASSIVE"})  # fmt: skip
+        counts = [2, 2]
+    else:
+        train(tmp_path, "--run-id", "other", *common, "--set", "train.torch_threads=0")
+        counts = [1, 1]
+    assert curve(tmp_path / "one") == curve(tmp_path / "other")
+    assert [r["torch_threads"] for r in records(tmp_path / "other")] == counts
     rounds = [
         {k: r[k] for k in ("scores", "winner")} for r in records(tmp_path / "one", "profiling")
     ]
     assert rounds == [{k: r[k] for k in ("scores", "winner")}
-                      for r in records(tmp_path / "two", "profiling")]  # fmt: skip
+                      for r in records(tmp_path / "other", "profiling")]  # fmt: skip
 
 
 # -- the curve as recorded: behaviour unchanged across refactorings ----------------------------
 
 GOLDEN = DATA / "golden_curve.json"
-# reacher_agent fixes MKL's and torch's code paths to AVX2 (MKL_CBWR, ATEN_CPU_CAPABILITY): the
-# same seed gives the same curve on every Intel CPU with AVX2, with or without AVX-512 or AMX. The
+# Recorded with train.reproducibility every_cpu (MKL's compatible branch, torch's AVX2 kernels,
+# one thread): the same seed gives the same curve on every x86-64 CPU with AVX2 and FMA, Intel
+# or AMD (scripts/cpu_paths_check.sh runs this test on emulated AMD and Haswell CPUs). The
 # recording names the CPU it was made on, for the record only.
 ISA = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
        "avx512_bf16", "amx_tile")  # fmt: skip
@@ -304,7 +322,8 @@ def cpu_features():
 def golden_run(tmp_path):
     """A short run with two profiling rounds, stopped after a checkpoint and resumed."""
     common = ["--seed", "11", "--set", "profiling.every_episodes=2",
-              "--set", "checkpoint.every_episodes=2"]  # fmt: skip
+              "--set", "checkpoint.every_episodes=2",
+              "--set", "train.reproducibility=every_cpu"]  # fmt: skip
     train(tmp_path, "--run-id", "golden", "--episodes", "3", *common)
     train(tmp_path, "--run-id", "golden", "--episodes", "5", "--resume", *common)
     run = tmp_path / "golden"
@@ -329,9 +348,12 @@ def test_the_same_seed_gives_the_recorded_curve_bit_for_bit(tmp_path):
         GOLDEN.write_text(json.dumps({"cpu": cpu_features(), "run": recording}))
     recorded = json.loads(GOLDEN.read_text())
     if not {"avx2", "fma"} <= set(cpu_features()):
-        pytest.skip(f"MKL's AVX2 code path needs AVX2 and FMA; this CPU has {cpu_features()}")
+        pytest.skip(f"every_cpu runs torch's AVX2 kernels, which need AVX2 and FMA; this CPU "
+                    f"has {cpu_features()}")  # fmt: skip
     run = golden_run(tmp_path)
     assert len(run["episodes"]) == 5 and [r["episode"] for r in run["rounds"]] == [2, 4]
+    [host, _] = records(tmp_path / "golden", "host")  # the start, and the resumed start
+    assert (host["mkl_branch"], host["torch_cpu_capability"]) == ("COMPATIBLE", "AVX2")
     assert run == recorded["run"]
 
 

@@ -118,6 +118,35 @@ def test_opset_9_standard_operators_and_the_weights_inside_the_one_file(exported
     assert sorted(p.name for p in path.parent.iterdir()) == ["Reacher.onnx"]  # no .data, no temp
 
 
+U = 2.0**-24  # float32's unit roundoff
+TANH_ERROR = 2.0**-21  # 4.8e-7: each library's tanh approximates tanh this closely (measured:
+# onnxruntime's 3.3e-7, torch's 3.2e-8 at most, on a grid of 2 million points in [-12, 12])
+
+
+def rounding_bound(learner, obs):
+    """How far two correct float32 evaluations of the actor may give other actions ``[n, 4]``:
+    they sum the same products in other orders (onnxruntime's MLAS and torch's MKL block and
+    vectorize differently, and differently on each CPU). A layer's n products and bias sum to
+    within gamma_n (|W| |h| + |b|) of the exact value in any order (gamma_n = n u / (1 - n u),
+    u = 2^-24; Higham, Accuracy and Stability of Numerical Algorithms, 3.1); an error in h
+    reaches the next layer through |W|; ReLU and the clip do not grow errors, tanh shrinks one
+    by its slope. The input scaling rounds at most twice (Sub, Mul). Both evaluations err."""
+    with torch.no_grad():
+        h = learner.normalizer(torch.as_tensor(obs)).double()
+        error = 2 * U * h.abs()
+        for layer in learner.actor.net:
+            if isinstance(layer, torch.nn.Linear):
+                w, b = layer.weight.double(), layer.bias.double()
+                n = layer.in_features + 1
+                gamma = n * U / (1 - n * U)
+                error = error @ w.abs().T + gamma * ((h.abs() + error) @ w.abs().T + b.abs())
+                h = h @ w.T + b
+            else:
+                h = layer(h)
+        slope = 1 - torch.tanh((h.abs() - error).clamp(min=0)) ** 2  # the largest within reach
+        return (2 * (slope * error + TANH_ERROR)).numpy()
+
+
 @pytest.mark.parametrize("mode", ["fixed", "running", "none"])
 def test_onnxruntime_gives_the_torch_actors_actions(tmp_path, mode):
     learner = trained_like_learner(mode, seed=1)
@@ -125,7 +154,9 @@ def test_onnxruntime_gives_the_torch_actors_actions(tmp_path, mode):
     obs = standin_observations(3000, seed=2)  # recorded from the stand-in
     ours = session(path).run(["continuous_actions", "deterministic_continuous_actions"],
                              {"obs_0": obs})  # fmt: skip
-    np.testing.assert_allclose(ours[0], learner.act(obs), atol=1e-5)
+    difference = np.abs(ours[0] - learner.act(obs))
+    bound = rounding_bound(learner, obs)
+    assert (difference <= bound).all(), f"{difference.max()} where float32 allows {bound.min()}"
     np.testing.assert_array_equal(ours[0], ours[1])  # a deterministic actor: both the same
     assert np.abs(ours[0]).max() <= 1.0 and np.abs(ours[0]).max() > 0.99  # saturated, in range
 

@@ -20,7 +20,7 @@ from reacher_agent.study import (
     trailing_mean,
     unfinished_trials,
 )
-from reacher_agent.study_report import format_seeds
+from reacher_agent.study_report import format_seeds, format_table
 
 BIN = Path(sys.executable).parent
 
@@ -77,14 +77,15 @@ def test_paired_differences_give_a_bootstrap_interval_and_the_smallest_detectabl
 
 
 def write_run(root, name, variant, seed, scores, rounds=(), finished=True, episodes_done=None,
-              solved_window=100):  # fmt: skip
+              solved_window=100, hosts=()):  # fmt: skip
     run = root / name
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(
         f"profiling:\n  variant: {variant}\n  every_episodes: 2\ntrain:\n  seed: {seed}\n"
         f"  solved_window: {solved_window}\n"
     )
-    lines = [
+    lines = [{"event": "host", **h} for h in hosts]
+    lines += [
         {"event": "episode", "episode": i + 1, "score_mean": s, "episode_time": 1.0}
         for i, s in enumerate(scores)
     ]
@@ -195,3 +196,27 @@ def test_the_solved_episodes_are_compared_by_seed(tmp_path):
     table = summarize(tmp_path)
     solved = table["variant=three_points"]["vs_baseline"]["solved"]
     assert solved["n"] == 3 and solved["mean"] == pytest.approx((-2 - 3 + 0) / 3)
+
+
+def host(model="Xeon", mkl="AVX512,STRICT", torch_kernels="AVX512", reproducibility="machine"):
+    return {"cpu_model": model, "mkl_branch": mkl, "torch_cpu_capability": torch_kernels,
+            "reproducibility": reproducibility,
+            "products_repeat_for_any_thread_count": True}  # fmt: skip
+
+
+def test_the_table_says_which_paired_runs_computed_on_different_code_paths(tmp_path):
+    amd = host("EPYC", "NONE,STRICT", "AVX2")
+    every = [host(reproducibility="every_cpu", mkl="COMPATIBLE", torch_kernels="AVX2"),
+             host("EPYC", "COMPATIBLE", "AVX2", "every_cpu")]  # fmt: skip
+    cases = {0: ([host()], [host()]), 1: ([host()], [amd]), 2: ([every[0]], [every[1]]),
+             3: ([], [amd]), 4: ([host()], [host(), amd])}  # fmt: skip
+    for seed, (here, there) in cases.items():
+        write_run(tmp_path, f"v{seed}", "vanilla", seed, [30.0] * 20, hosts=here)
+        write_run(tmp_path, f"t{seed}", "three_points", seed, [31.0] * 20, hosts=there)
+    row = summarize(tmp_path)["variant=three_points"]
+    # seed 1: another CPU; 2: every_cpu on both, comparable; 3: not recorded; 4: resumed on AMD
+    assert row["different_paths"] == {"baseline": [1, 4]}
+    assert row["resumed_on_other_paths"] == [4]
+    text = format_table(summarize(tmp_path))
+    assert "vs baseline, the runs of seeds [1, 4] computed on different code paths" in text
+    assert "the runs of seeds [4] were resumed on other code paths" in text

@@ -9,7 +9,7 @@ import time
 import pytest
 import torch
 
-from reacher_agent import threads
+from reacher_agent import cpu_paths, threads
 from reacher_agent.threads import ThreadGovernor, busy_seconds, usable_cpus
 
 
@@ -24,27 +24,34 @@ def test_usable_cpus_are_the_affinity_set_at_most():
     assert 1 <= usable_cpus() <= len(os.sched_getaffinity(0))
 
 
-def test_the_code_paths_are_fixed_before_torch_loads():
-    # set by reacher_agent (the governor and the golden curve rely on them)
-    assert os.environ["MKL_CBWR"] == "AVX2,STRICT"
-    assert os.environ["ATEN_CPU_CAPABILITY"] == "avx2"
-    assert torch.backends.cpu.get_cpu_capability() == "AVX2"  # also on AVX-512 hosts
+def test_the_suite_computes_on_each_cpus_fastest_paths():
+    # chosen by conftest before torch loaded, as reacher-train chooses them
+    assert os.environ["MKL_CBWR"] == "AUTO,STRICT"
+    host = cpu_paths.describe()
+    assert host["mkl_branch"].endswith(",STRICT")
+    assert host["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
 
 
-def test_products_are_the_same_bits_for_any_thread_count_and_batch():
-    before = torch.get_num_threads()
+def test_products_repeat_as_the_cpu_promises():
+    """Where MKL's strict mode holds (Intel, AVX2 and later), a product is the same bits for any
+    thread count and, row by row, any batch size; elsewhere (AMD) it repeats at a fixed count,
+    and the learner computes on one thread (test_train_threads)."""
     generator = torch.Generator().manual_seed(0)
     x = torch.randn(128, 37, generator=generator)
     w1, w2 = torch.randn(37, 400, generator=generator), torch.randn(400, 300, generator=generator)
-    try:
-        results = []
-        for count in (1, 2):
-            torch.set_num_threads(count)
-            results.append(torch.relu(x @ w1) @ w2)
-            for rows in (1, 4, 15):  # a few arms acting: a row's bits do not depend on the rest
-                assert torch.equal((torch.relu(x[:rows] @ w1) @ w2), results[-1][:rows])
-    finally:
-        torch.set_num_threads(before)
+
+    def product(rows: int = 128) -> torch.Tensor:
+        return torch.relu(x[:rows] @ w1) @ w2
+
+    assert torch.equal(product(), product())  # the same count, the same bits: on every CPU
+    if not cpu_paths.describe()["products_repeat_for_any_thread_count"]:
+        return
+    results = []
+    for count in (1, 2):
+        torch.set_num_threads(count)
+        results.append(product())
+        for rows in (1, 4, 15):  # a few arms acting: a row's bits do not depend on the rest
+            assert torch.equal(product(rows), results[-1][:rows])
     assert torch.equal(results[0], results[1])
 
 

@@ -11,13 +11,48 @@ at once, and each command imports what it runs only once its arguments are good.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
-from reacher_agent.config import ConfigError
+from reacher_agent import cpu_paths
+from reacher_agent.config import ConfigError, read_yaml
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a stopped run: 128 + the signal (stopping)
 EVAL_SEED = 12345  # reacher-eval's environment seed, unless --seed says otherwise
+
+
+# rerun's gRPC client logs every failed attempt to reach a viewer that is not there, several a
+# second; the Rerun sink says so once itself (at its close)
+RERUN_LOG = "warn,re_grpc_client=off,re_sdk::recording_stream=off"
+
+
+def set_up_process(reproducibility: cpu_paths.Reproducibility = "machine") -> None:
+    """What a command sets for its whole process, once its arguments are good and before torch
+    and rerun load: the code paths of ``reproducibility`` (:mod:`reacher_agent.cpu_paths`;
+    ``every_cpu`` also computes on one thread) and rerun's log filter. A value the user set in
+    the environment is kept. The library itself sets none of these."""
+    cpu_paths.choose(reproducibility)
+    os.environ.setdefault("RUST_LOG", RERUN_LOG)
+    if reproducibility == "every_cpu":
+        import torch
+
+        torch.set_num_threads(1)
+
+
+def reproducibility_of(target: Path) -> cpu_paths.Reproducibility:
+    """``train.reproducibility`` of the run that ``target`` (a run folder, or a checkpoint or
+    model in one) belongs to; ``machine`` where no run's ``config.yaml`` says otherwise."""
+    for folder in [target, *target.parents][:3]:  # run/, run/checkpoints/episode-N/, run/Reacher/
+        config = folder / "config.yaml"
+        if config.is_file():
+            try:
+                choice = (read_yaml(config).get("train") or {}).get("reproducibility")
+            except (ConfigError, AttributeError):
+                return "machine"  # the command itself reports a bad config.yaml
+            return choice if choice in cpu_paths.CHOICES else "machine"
+    return "machine"
 
 
 def fail(message: str, code: int) -> int:

@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from reacher_agent.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, fail, run_entry
+from reacher_agent.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, fail, run_entry, set_up_process
 from reacher_agent.config import ConfigError, build_config, read_yaml
 
 
@@ -34,6 +34,7 @@ def export_parser() -> argparse.ArgumentParser:
 
 def export_main(argv: Sequence[str] | None = None) -> int:
     args = export_parser().parse_args(argv)
+    set_up_process()  # writes the weights: no figure depends on the code paths
     from reacher_agent.checkpoint import STATE_FILE, CheckpointError, find_checkpoint
     from reacher_agent.onnx_model import ExportError, check_model
     from reacher_agent.trained import export_checkpoint

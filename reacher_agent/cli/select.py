@@ -17,7 +17,9 @@ from reacher_agent.cli import (
     env_overrides,
     env_set_overrides,
     fail,
+    reproducibility_of,
     run_entry,
+    set_up_process,
 )
 from reacher_agent.config import ConfigError, apply_overrides, build_config, read_yaml
 
@@ -61,6 +63,7 @@ def select_main(argv: Sequence[str] | None = None) -> int:
     from reacher_agent import stopping
 
     stop = stopping.install()
+    set_up_process(reproducibility_of(args.run))
     from reacher_agent import selection
     from reacher_agent.onnx_model import ExportError
     from reacher_agent.paths import RunPaths

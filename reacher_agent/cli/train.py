@@ -16,6 +16,7 @@ from reacher_agent.cli import (
     fail,
     given,
     run_entry,
+    set_up_process,
 )
 from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
 
@@ -147,6 +148,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         config = resolve_train_config(args)
     except ConfigError as error:
         return fail(str(error), EXIT_USAGE)
+    set_up_process(config.train.reproducibility)
     # torch loads here, not for --help or a configuration error
     from reacher_agent.checkpoint import CheckpointError
     from reacher_agent.run import RunError, prepare_run

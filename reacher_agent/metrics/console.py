@@ -8,6 +8,9 @@ from typing import Any, TextIO
 
 from tqdm import tqdm
 
+# the events whose message the terminal shows (besides the episodes)
+SHOWN = ("solved", "checkpoint", "interrupted", "note", "host", "profiling", "lesson")
+
 
 class ConsoleSink:
     """Shows episodes as a progress bar, or one line each when ``stream`` is not a terminal.
@@ -43,7 +46,7 @@ class ConsoleSink:
         event = record.get("event")
         if event == "episode":
             self._episode(record)
-        elif event in ("solved", "checkpoint", "interrupted", "note", "profiling", "lesson"):
+        elif event in SHOWN:
             self._line(record.get("message", str(dict(record))))
 
     def _episode(self, r: Mapping[str, Any]) -> None:

@@ -11,11 +11,13 @@ module that imports ``rerun``. It is a metrics sink like the others
   on ``rerun.bind`` (loopback by default; ``0.0.0.0`` in a container with published ports).
 
 The default blueprint is sent with the recording. Time lines: ``episode`` and ``env_step``.
+rerun's gRPC client logs each failed attempt to reach a viewer that is not there; the console
+scripts filter those out (``RUST_LOG``, :func:`reacher_agent.cli.set_up_process`), and the sink
+says so once itself, at its close.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import threading
@@ -25,12 +27,6 @@ from typing import Any
 from urllib.parse import quote
 
 import numpy as np
-
-# rerun's gRPC client logs every failed attempt to reach a viewer that is not there, several a
-# second; the sink says so once itself (at close). Set before rerun loads; a RUST_LOG the user
-# set is kept.
-os.environ.setdefault("RUST_LOG", "warn,re_grpc_client=off,re_sdk::recording_stream=off")
-
 import rerun as rr
 import rerun.blueprint as rrb
 

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 TIME_PARTS = {"env": "Environment", "act": "Act", "learn": "Learn"}
-TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note", "lesson")
+TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note", "host", "lesson")
 
 
 class TensorBoardSink:
