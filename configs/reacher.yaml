@@ -81,6 +81,8 @@ profiling:               # reward profiling with consensus voting (see the READM
     clip: [0.75, 0.9]
   scope: actor           # actor | actor_critic
   old_margin: 0.0        # old is kept only if it scores this much better (0: on a tie too)
+  final_episodes: 2      # the last round, before Reacher.onnx is written: episodes per
+                         # candidate (the last policy, the last accepted one); 0: none
 
 rerun:                   # the Rerun dashboard (every mode but off keeps results/<run-id>/<run-id>.rrd)
   mode: save             # save | spawn | connect | serve | off

@@ -234,6 +234,10 @@ class ProfilingConfig(_Section):
     # how much better (mean return) old must score than every other candidate to be kept:
     # 0, the paper's rule, keeps old on a tie
     old_margin: NonNegativeFloat = 0.0
+    # the run's last round, before it deploys Reacher.onnx: the policy it ends with against
+    # the last one a round accepted (profiling off: the last checkpoints'), this many episodes
+    # of every arm each (reacher_agent.final_round); 0: Reacher.onnx is the last policy
+    final_episodes: NonNegativeInt = 2
 
 
 Port = Annotated[int, Field(ge=1, le=65535)]

@@ -18,11 +18,19 @@ Params = dict[str, torch.Tensor]
 ActWith = Callable[[Params, np.ndarray], np.ndarray]  # (parameters, obs [n, obs_dim]) -> actions
 
 
-def evaluate(env: ArmsEnv, policy: Policy, episodes: int, seed: int) -> np.ndarray:
+def evaluate(
+    env: ArmsEnv,
+    policy: Policy,
+    episodes: int,
+    seed: int,
+    options: Mapping[str, float] | None = None,
+) -> np.ndarray:
     """Per-arm returns ``[episodes, n_arms]`` of a deterministic policy (a learner's
-    :class:`~reacher_agent.ddpg.GreedyPolicy`, or an exported model's)."""
+    :class:`~reacher_agent.ddpg.GreedyPolicy`, or an exported model's), episode ``e`` seeded
+    with ``seed + e``; ``options`` sets environment parameters at each reset."""
     scores = [
-        run_episode(env, policy, seed=seed + episode).scores.copy() for episode in range(episodes)
+        run_episode(env, policy, seed=seed + episode, options=options).scores.copy()
+        for episode in range(episodes)
     ]
     return np.array(scores)
 

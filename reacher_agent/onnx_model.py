@@ -89,14 +89,19 @@ class MLAgentsActor(nn.Module):
         )
 
 
-def export_policy(learner: Learner, path: Path) -> Path:
-    """Write the learner's actor, observation scaling included, as an ML-Agents model at
-    ``path`` (atomically: a reader never sees half a file); returns the path."""
+def export_policy(
+    learner: Learner, path: Path, actor_params: dict[str, torch.Tensor] | None = None
+) -> Path:
+    """Write the learner's actor (or an actor of its shape with ``actor_params``, its
+    ``state_dict()``'s form: an earlier policy), observation scaling included, as an ML-Agents
+    model at ``path`` (atomically: a reader never sees half a file); returns the path."""
     path = Path(path)
     obs_dim = int(learner.normalizer.scale.shape[0])
     act_dim = int(learner.actor.net[-1].out_features)
     # copies on the CPU: the learner's own modules stay where they are, untouched
     actor, normalizer = copy.deepcopy(learner.actor).cpu(), copy.deepcopy(learner.normalizer).cpu()
+    if actor_params is not None:
+        actor.load_state_dict(actor_params)
     module = MLAgentsActor(actor, normalizer, act_dim).eval()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -8,11 +8,13 @@ much of the CPUs this process may use the other processes are using (``/proc/sta
 this process's own CPU time), and sets torch's thread count to the cores left free (at least
 one, at most torch's default). Runs started side by side settle on sharing the cores.
 
-The thread count does not change results: ``reacher_agent`` sets ``MKL_CBWR=AVX2,STRICT``
-before torch loads, under which MKL's matrix products give the same bits for any number of
-threads (and for any batch size, row by row, and on any Intel CPU with AVX2); the other operations
-of an update are elementwise or too small to be split. ``tests/test_cli.py`` checks that a run
-gives the same curve with 1 and 2 threads.
+The thread count does not change results where it adapts: only where MKL's strict mode holds
+(``reacher_agent.cpu_paths``: Intel CPUs with AVX2 and later), under which its matrix products
+give the same bits for any number of threads (and for any batch size, row by row); the other
+operations of an update are elementwise or too small to be split. Elsewhere (AMD CPUs, and
+``train.reproducibility: every_cpu``) :func:`govern_threads` keeps the learner on one thread.
+``tests/test_cli.py`` checks that a run gives the same curve with 1 and 2 threads, or with the
+adaptive count.
 
 Why not a library: no Python package adapts OpenMP thread counts to the load of other
 processes; the measurement is a few lines of ``/proc``.
@@ -24,8 +26,13 @@ import math
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import torch
+
+from reacher_agent import cpu_paths
+from reacher_agent.config import Config
+from reacher_agent.run import RunError
 
 PROC_STAT = Path("/proc/stat")
 TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
@@ -122,3 +129,41 @@ class ThreadGovernor:
             self._pending = None
         else:
             self._pending = target
+
+
+def govern_threads(config: Config) -> tuple[ThreadGovernor, dict[str, Any]]:
+    """torch's thread count for this run, and where the run computes (its ``host`` record).
+
+    The count adapts to the load only where that cannot change the curve: where MKL's strict
+    mode makes the products the same bits for any thread count. Elsewhere (AMD CPUs; and
+    ``every_cpu`` everywhere) the learner computes on one thread unless
+    ``train.torch_threads`` fixes another count (``reacher_agent.cpu_paths``)."""
+    choice = config.train.reproducibility
+    problem = cpu_paths.mismatch(choice)
+    if problem is not None:
+        raise RunError(problem)
+    host = cpu_paths.describe(choice)
+    any_count = host["products_repeat_for_any_thread_count"] and choice == "machine"
+    requested = config.train.torch_threads or (0 if any_count else 1)
+    threads = ThreadGovernor(requested)
+    host["torch_threads"] = "adaptive" if threads.adaptive else threads.threads
+    where = (f"{host['cpu_model'] or 'this CPU'}: MKL {host['mkl_branch']}, "
+             f"torch {host['torch_cpu_capability']}")  # fmt: skip
+    if choice == "every_cpu":
+        promise = (
+            "the curve repeats on every x86-64 CPU with AVX2 (train.reproducibility every_cpu)"
+        )
+    elif any_count:
+        promise = "the curve repeats on this machine for any thread count and load"
+    elif config.train.torch_threads:
+        promise = (
+            f"MKL has no strict mode here, so the curve repeats on this machine with "
+            f"{threads.threads} threads only"
+        )
+    else:
+        promise = (
+            "MKL has no strict mode here, so the learner computes on one thread and "
+            "the curve repeats on this machine (train.torch_threads fixes another count)"
+        )
+    host["message"] = f"computing on {where}; {promise}"
+    return threads, host

@@ -17,7 +17,6 @@ from typing import Any
 import torch
 
 from reacher_agent import checkpoint as ckpt
-from reacher_agent import cpu_paths
 from reacher_agent.conditions import EnvConditions
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
@@ -29,6 +28,7 @@ from reacher_agent.ddpg import (
     ReplayBuffer,
 )
 from reacher_agent.evaluation import CandidateRollouts
+from reacher_agent.final_round import FinalRound
 from reacher_agent.loop import StoreAndLearn, UpdateSchedule
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
@@ -36,8 +36,9 @@ from reacher_agent.metrics.jsonl import JsonlSink, read_records, truncate_lines
 from reacher_agent.onnx_model import export_policy
 from reacher_agent.paths import RunPaths
 from reacher_agent.run import RunError, Stream, rng
-from reacher_agent.threads import ThreadGovernor
-from reacher_agent.trainer import Trainer, TrainSettings, TrainSummary
+from reacher_agent.threads import govern_threads
+from reacher_agent.trainer import Trainer, TrainSummary
+from reacher_agent.trainer_faces import TrainSettings
 from unity_env import make_env
 from unity_env.arms import ArmsEnv, UnityBuildError
 from unity_env.geometry import goal_radius
@@ -51,44 +52,6 @@ def resolve_device(name: str) -> torch.device:
     if device.type == "cuda" and not torch.cuda.is_available():
         raise RunError(f"device {name!r} asked for, but CUDA is not available; use --device cpu")
     return device
-
-
-def govern_threads(config: Config) -> tuple[ThreadGovernor, dict[str, Any]]:
-    """torch's thread count for this run, and where the run computes (its ``host`` record).
-
-    The count adapts to the load only where that cannot change the curve: where MKL's strict
-    mode makes the products the same bits for any thread count. Elsewhere (AMD CPUs; and
-    ``every_cpu`` everywhere) the learner computes on one thread unless
-    ``train.torch_threads`` fixes another count (``reacher_agent.cpu_paths``)."""
-    choice = config.train.reproducibility
-    problem = cpu_paths.mismatch(choice)
-    if problem is not None:
-        raise RunError(problem)
-    host = cpu_paths.describe(choice)
-    any_count = host["products_repeat_for_any_thread_count"] and choice == "machine"
-    requested = config.train.torch_threads or (0 if any_count else 1)
-    threads = ThreadGovernor(requested)
-    host["torch_threads"] = "adaptive" if threads.adaptive else threads.threads
-    where = (f"{host['cpu_model'] or 'this CPU'}: MKL {host['mkl_branch']}, "
-             f"torch {host['torch_cpu_capability']}")  # fmt: skip
-    if choice == "every_cpu":
-        promise = (
-            "the curve repeats on every x86-64 CPU with AVX2 (train.reproducibility every_cpu)"
-        )
-    elif any_count:
-        promise = "the curve repeats on this machine for any thread count and load"
-    elif config.train.torch_threads:
-        promise = (
-            f"MKL has no strict mode here, so the curve repeats on this machine with "
-            f"{threads.threads} threads only"
-        )
-    else:
-        promise = (
-            "MKL has no strict mode here, so the learner computes on one thread and "
-            "the curve repeats on this machine (train.torch_threads fixes another count)"
-        )
-    host["message"] = f"computing on {where}; {promise}"
-    return threads, host
 
 
 def make_arms_env(
@@ -192,6 +155,35 @@ def make_profiler(
         )
     except ValueError as error:  # the voters' arm count, checked by the profiler
         raise RunError(f"profiling.voters is {p.voters}: {error}") from None
+
+
+def make_final_round(
+    config: Config, env: ArmsEnv, paths: RunPaths, learner: Learner, profiler: RewardProfiler
+) -> FinalRound | None:
+    """The run's last round (``profiling.final_episodes``; 0: none), against the policy the
+    profiler accepted last, or with profiling off the last checkpoints'."""
+    p = config.profiling
+    if not p.final_episodes:
+        return None
+
+    def accepted() -> tuple[int, dict[str, torch.Tensor]] | None:
+        if profiler.rounds == 0 or profiler.accepted is None:
+            return None
+        actor = {k.removeprefix("actor."): v for k, v in profiler.accepted.items()
+                 if k.startswith("actor.")}  # fmt: skip
+        return profiler.rounds * p.every_episodes, actor
+
+    return FinalRound(
+        env,
+        paths,
+        env.behavior_name,
+        export=lambda params, path: export_policy(learner, path, params),
+        accepted=accepted,
+        episodes=p.final_episodes,
+        # as reacher-eval scores it: the build's defaults for the parameters that vary
+        options=config.env.fixed_params if config.env.varying_params else None,
+        solved_score=config.train.solved_score,
+    )
 
 
 def make_rerun_sink(
@@ -304,9 +296,10 @@ def train(
             extras=lambda folder: export_policy(learner, folder / model.name),
             keep=keep_model if config.checkpoint.keep_models else None,
         )
+        final = make_final_round(config, env, paths, learner, profiler)
         trainer = Trainer(
             env, learner, policy, learning, profiler, sinks, journal, writer,
-            TrainSettings.from_config(config), recording_id, conditions,
+            TrainSettings.from_config(config), recording_id, conditions, final,
         )  # fmt: skip
         sinks.write({"event": "host", **host})
         for message in (note, initialized):
@@ -317,9 +310,9 @@ def train(
             done = trainer.progress.episode
             sinks.write({"event": "note", "message": f"resumed from {latest} (episode {done})"})
         summary = trainer.run()
-        # the model of the policy the run ends with: its last checkpoint's
-        _copy_atomically(summary.last_checkpoint / model.name, model)
-        paths.selection.unlink(missing_ok=True)  # what reacher-select deployed is replaced
+        if summary.final is None:  # stopped (or no final round): the policy it ends with
+            _copy_atomically(summary.last_checkpoint / model.name, model)
+            paths.selection.unlink(missing_ok=True)  # what reacher-select deployed is replaced
         return summary
     finally:
         try:

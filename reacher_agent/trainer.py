@@ -22,7 +22,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from reacher_agent.config import Config
 from reacher_agent.consensus import RoundResult
 from reacher_agent.loop import EpisodeResult, StoreAndLearn, run_episode
 from reacher_agent.metrics import MetricsSink
@@ -30,43 +29,15 @@ from reacher_agent.run import episode_seed
 from reacher_agent.trainer_faces import (
     CheckpointsFace,
     ConditionsFace,
+    FinalFace,
+    FinalOutcome,
     Journal,
     LearnerFace,
     PolicyFace,
     ProfilerFace,
+    TrainSettings,
 )
 from unity_env.arms import ArmsEnv, EnvironmentCrashed, RestartBudget
-
-
-class TrainSettings(NamedTuple):
-    """What the trainer needs of the configuration."""
-
-    episodes: int  # the budget
-    seed: int
-    stop_when_solved: bool
-    solved_score: float  # trailing mean of the per-episode mean score over arms ...
-    solved_window: int  # ... over this many episodes
-    checkpoint_every: int  # episodes
-    max_restarts: int  # a crashed environment is restarted this often per run
-    frames_every: int | None  # decisions between drawn frames (None: no frames)
-    draw_every: int  # the first episode and every this many after it are drawn
-    pipeline: bool = False  # the environment steps while the learner learns
-
-    @classmethod
-    def from_config(cls, config: Config) -> TrainSettings:
-        t = config.train
-        return cls(
-            episodes=t.episodes,
-            seed=t.seed,
-            stop_when_solved=t.stop_when_solved,
-            solved_score=t.solved_score,
-            solved_window=t.solved_window,
-            checkpoint_every=config.checkpoint.every_episodes,
-            max_restarts=config.env.unity.max_restarts,
-            frames_every=None if config.rerun.mode == "off" else config.rerun.frames_every,
-            draw_every=config.profiling.every_episodes,
-            pipeline=config.pipelined,
-        )
 
 
 @dataclass
@@ -85,6 +56,7 @@ class TrainSummary(NamedTuple):
     solved_episode: int | None
     interrupted: bool
     last_checkpoint: Path | None
+    final: FinalOutcome | None = None  # the final round, if it was held
 
 
 class Trainer:
@@ -103,6 +75,8 @@ class Trainer:
         recording_id: the Rerun recording's id, kept in checkpoints for resumed runs.
         conditions: the values of the environment parameters that vary by episode, and the
             curricula's lessons (None: all are fixed).
+        final: the last round, held when the run ends (not when it is stopped), which chooses
+            and deploys its model (None: the run deploys nothing itself).
     """
 
     def __init__(
@@ -118,6 +92,7 @@ class Trainer:
         settings: TrainSettings,
         recording_id: str | None = None,
         conditions: ConditionsFace | None = None,
+        final: FinalFace | None = None,
     ) -> None:
         self.env = env
         self.learner = learner
@@ -130,6 +105,7 @@ class Trainer:
         self.settings = settings
         self.recording_id = recording_id
         self.conditions = conditions
+        self.final = final
         self.restarts = RestartBudget(settings.max_restarts)
         self.progress = Progress()
         self.last_checkpoint: Path | None = None
@@ -139,7 +115,7 @@ class Trainer:
 
     def run(self) -> TrainSummary:
         s = self.settings
-        interrupted = False
+        interrupted, final = False, None
         try:
             if self.profiler.pending(self.progress.episode):  # a round interrupted last time
                 self.profiling_round()
@@ -151,6 +127,9 @@ class Trainer:
                     self.profiling_round()
                 if self.progress.episode % s.checkpoint_every == 0:
                     self.checkpoint()
+            self.checkpoint()
+            if self.final is not None:
+                final = self.final_round()
         except KeyboardInterrupt as stop:
             interrupted = True
             # A new checkpoint holds the interrupted episode's transitions too; that episode is
@@ -158,10 +137,8 @@ class Trainer:
             by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.stopping)
             self.checkpoint("interrupted", f"interrupted ({by}): saved {{path}}; continue with "
                             "--resume")  # fmt: skip
-        else:
-            self.checkpoint()
         p = self.progress
-        return TrainSummary(p.episode, p.solved_episode, interrupted, self.last_checkpoint)
+        return TrainSummary(p.episode, p.solved_episode, interrupted, self.last_checkpoint, final)
 
     def train_episode(self) -> EpisodeResult:
         """Play (and learn from) the next training episode; report it."""
@@ -206,6 +183,20 @@ class Trainer:
         self.progress.wall_time += result.eval_time
         self.progress.decisions += result.eval_decisions
         self._report_round(result)
+        return result
+
+    def final_round(self) -> FinalOutcome:
+        """Hold the run's last round, which deploys its model; report it."""
+        assert self.final is not None and self.last_checkpoint is not None
+        while True:
+            try:
+                result = self.final.run(self.progress.episode, self.last_checkpoint)
+                break
+            except EnvironmentCrashed as error:
+                self._recover(error, "holding the final round again")
+        self.progress.wall_time += result.eval_time
+        self.progress.decisions += result.decisions
+        self.sinks.write(result.record(self.progress.episode))
         return result
 
     def checkpoint(self, event: str = "checkpoint", message: str = "checkpoint {path}") -> None:

@@ -17,13 +17,16 @@ from reacher_agent.metrics.jsonl import read_records
 
 BIN = Path(sys.executable).parent
 DATA = Path(__file__).parent / "data"
-# Small and fast, but every part real: the stand-in, DDPG updates, checkpoints with replay.
+# Small and fast, but every part real: the stand-in, DDPG updates, checkpoints with replay. No
+# final round (its own tests, test_final_round, hold one): it would add two evaluation episodes
+# per candidate to every short run.
 FAST = [
     "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
     "--set", "ddpg.buffer_size=30000", "--set", "ddpg.learning_starts=200",
     "--set", "ddpg.update_every=25", "--set", "env.num_arms=4",
     "--set", "train.torch_threads=1",
     "--set", "profiling.voters=2", "--set", "profiling.eval_episodes=2",
+    "--set", "profiling.final_episodes=0",
 ]  # fmt: skip
 
 

@@ -12,7 +12,7 @@ from reacher_agent import cpu_paths
 from reacher_agent.cli import reproducibility_of
 from reacher_agent.config import ConfigError, build_config
 from reacher_agent.cpu_paths import MKLBranch
-from reacher_agent.train import govern_threads
+from reacher_agent.threads import govern_threads
 
 
 def fresh(code: str, **env: str) -> dict:

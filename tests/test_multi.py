@@ -96,7 +96,7 @@ def test_environments_of_different_builds_are_refused():
 FAST = ["--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
         "--set", "ddpg.update_every=100", "--set", "ddpg.buffer_size=50000",
         "--set", "train.torch_threads=1", "--set", "profiling.eval_episodes=1",
-        "--rerun", "off"]  # fmt: skip
+        "--set", "profiling.final_episodes=0", "--rerun", "off"]  # fmt: skip
 
 
 def train(tmp_path, *args):

@@ -24,7 +24,7 @@ FAST = [
     "--set", "ddpg.buffer_size=30000", "--set", "ddpg.update_every=50",
     "--set", "env.num_arms=4", "--set", "train.torch_threads=1",
     "--set", "profiling.voters=2", "--set", "profiling.eval_episodes=1",
-    "--set", "profiling.every_episodes=1",
+    "--set", "profiling.every_episodes=1", "--set", "profiling.final_episodes=0",
 ]  # fmt: skip
 
 
@@ -71,7 +71,8 @@ def view_names(reader):
 
 
 def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_path):
-    result = train(tmp_path, "--run-id", "r", "--episodes", "3", "--rerun", "save")
+    result = train(tmp_path, "--run-id", "r", "--episodes", "3", "--rerun", "save",
+                   "--set", "profiling.final_episodes=1")  # fmt: skip
     run = tmp_path / "r"
     rrd = run / "r.rrd"
     assert f"open with: rerun {rrd}" in result.stderr
@@ -80,6 +81,9 @@ def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_
     assert means == [(r["episode"], r["score_mean"]) for r in metrics(run, "episode")]
     decisions = sorted((ep, text[0]) for ep, text in rows["/profiling/decision"])
     assert decisions == [(r["episode"], r["winner"]) for r in metrics(run, "profiling")]
+    # the final round: each candidate's score at the last episode (round 3 accepted at 3)
+    [final] = metrics(run, "final")
+    assert rows["/profiling/final/last"] == [(3, [final["candidates"][-1]["score"]])]
     per_arm = dict(rows["/arm_returns"])
     assert len(per_arm[1]) == 4  # one series per arm
     # one episode per profiling round is drawn (here every episode), every 4th decision

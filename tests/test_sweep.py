@@ -26,6 +26,7 @@ TINY = {
     "ddpg.learning_starts": 200, "ddpg.update_every": 25, "env.num_arms": 4,
     "profiling.voters": 2, "profiling.eval_episodes": 1, "profiling.every_episodes": 1,
     "train.stop_when_solved": False, "checkpoint.every_episodes": 1, "rerun.mode": "off",
+    "profiling.final_episodes": 0,
 }  # fmt: skip
 
 

@@ -60,6 +60,19 @@ def test_records_become_mlagents_learn_summaries(tmp_path):
     assert text.step == 40_000 and text.tensor_proto.string_val == [b"solved: solved at episode 2"]
 
 
+def test_the_final_round_is_a_score_per_candidate_and_an_event(tmp_path):
+    sink = TensorBoardSink(tmp_path, num_arms=20)
+    sink.write(episode(1, 10.0))
+    sink.write({"event": "final", "episode": 1, "message": "Reacher.onnx: ...",
+                "candidates": [{"name": "accepted", "episode": 0, "score": 12.5},
+                               {"name": "last", "episode": 1, "score": 11.0}]})  # fmt: skip
+    sink.close()
+    events = read(tmp_path)
+    assert scalars(events, "Profiling/Final/accepted") == [(20_000, 12.5)]
+    assert scalars(events, "Profiling/Final/last") == [(20_000, 11.0)]
+    assert events.Tensors("Events")[-1].tensor_proto.string_val == [b"final: Reacher.onnx: ..."]
+
+
 def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_replays(tmp_path):
     common = ["--run-id", "tb", "--seed", "2", "--set", "checkpoint.every_episodes=2",
               "--set", "profiling.every_episodes=2", "--rerun", "off"]  # fmt: skip

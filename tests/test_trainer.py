@@ -15,7 +15,8 @@ from reacher_agent.evaluation import CandidateRollouts
 from reacher_agent.loop import StoreAndLearn, UpdateSchedule
 from reacher_agent.metrics import Sinks
 from reacher_agent.metrics.jsonl import JsonlSink
-from reacher_agent.trainer import Trainer, TrainSettings
+from reacher_agent.trainer import Trainer
+from reacher_agent.trainer_faces import TrainSettings
 from unity_env.arms import ArmStep, EnvironmentCrashed
 
 ARMS, OBS, ACT, LENGTH = 4, 3, 2, 10

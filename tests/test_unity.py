@@ -127,7 +127,8 @@ def test_a_build_that_never_connects_times_out_with_its_log(tmp_path):
 # -- through reacher-train ------------------------------------------------------------------
 
 FAST = ["--set", "ddpg.update_every=100", "--set", "ddpg.buffer_size=50000",
-        "--set", "train.torch_threads=1", "--set", "profiling.eval_episodes=1"]  # fmt: skip
+        "--set", "train.torch_threads=1", "--set", "profiling.eval_episodes=1",
+        "--set", "profiling.final_episodes=0"]  # fmt: skip
 
 
 def train(tmp_path, *args):
@@ -144,10 +145,16 @@ def test_reacher_train_on_a_unity_binary(build, tmp_path):
     result = train(
         tmp_path, "--run-id", "u", "--episodes", "1", "--unity-binary", str(build),
         "--base-port", str(free_port()), "--env-param", "goal_speed=1.5",
+        "--set", "profiling.final_episodes=1",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     run = tmp_path / "u"
     assert len(episodes(run)) == 1 and len(episodes(run)[0]["scores"]) == 20
+    # the final round scores the model it deploys on the build too
+    [final] = [r for r in map(json.loads, (run / "metrics.jsonl").read_text().splitlines())
+               if r["event"] == "final"]  # fmt: skip
+    assert final["winner"] == "last" and final["eval_episodes"] == 1
+    assert result.stderr.strip().splitlines()[-1].startswith("Reacher.onnx: the policy the run")
     assert "environment parameter goal_speed = 1.5" in (run / "Player-0.log").read_text()
     assert "kind: unity" in (run / "config.yaml").read_text()
 

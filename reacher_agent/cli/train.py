@@ -195,6 +195,13 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         f"{tensorboard}",
         file=sys.stderr,
     )
+    if summary.final is not None:  # what it deployed, and how it scored: the last line
+        print(summary.final.line(), file=sys.stderr)
+    elif summary.interrupted:
+        model = next(iter(sorted(paths.root.glob("*.onnx"))), paths.root / "Reacher.onnx")
+        print(f"{model.name} is the policy of the last checkpoint, unscored (a stopped run holds "
+              f"no final round): reacher-eval {model} --episodes 5 scores it, --resume "
+              "continues the run", file=sys.stderr)  # fmt: skip
     return stop.exit_code if summary.interrupted else EXIT_OK
 
 

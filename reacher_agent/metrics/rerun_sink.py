@@ -37,6 +37,7 @@ from unity_env.spec import HAND_RADIUS
 
 APPLICATION_ID = "reacher-agent"
 CANDIDATE_COLORS = {"old": [150, 150, 150], "new": [66, 133, 244], "mix": [244, 160, 0]}
+FINAL_COLORS = {"accepted": [150, 150, 150], "last": [66, 133, 244]}
 ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
 
 
@@ -171,6 +172,9 @@ class RerunSink:
                 static=True)  # fmt: skip
         log("profiling/winner", rr.SeriesPoints(names="winner", colors=[0, 0, 0], markers="cross",
                                                 marker_sizes=8), static=True)  # fmt: skip
+        for name, color in FINAL_COLORS.items():  # the run's last round (final_round)
+            log(f"profiling/final/{name}", rr.SeriesPoints(names=f"final: {name}", colors=color,
+                markers="diamond", marker_sizes=6), static=True)  # fmt: skip
         for key in ("critic_loss", "actor_loss", "q"):
             log(f"learning/{key}", rr.SeriesLines(names=key), static=True)
         for part, color in (("env", [66, 133, 244]), ("act", [244, 160, 0]),
@@ -187,6 +191,8 @@ class RerunSink:
             self._profiling(record)
         elif event == "frame":
             self._frame(record)
+        elif event == "final":
+            self._final(record)
         elif "message" in record:
             if "episode" in record:
                 self.rec.set_time("episode", sequence=int(record["episode"]))
@@ -279,6 +285,16 @@ class RerunSink:
         log("profiling/winner", rr.Scalars(overall[r["winner"]]))
         log("profiling/decision", rr.TextLog(str(r["winner"])))
         log("events", rr.TextLog(str(r.get("message", f"winner {r['winner']}"))))
+
+    def _final(self, r: Mapping[str, Any]) -> None:
+        """The run's last round: each candidate's score at the last episode, the deployed one
+        marked as a round's winner is."""
+        self.rec.set_time("episode", sequence=int(r["episode"]))
+        for c in r["candidates"]:  # the earlier checkpoints' (profiling off) by their episode
+            name = c["name"] if c["name"] in FINAL_COLORS else f"{c['name']}_{c['episode']}"
+            self.rec.log(f"profiling/final/{name}", rr.Scalars(c["score"]))
+        self.rec.log("profiling/winner", rr.Scalars(r["score"]))
+        self.rec.log("events", rr.TextLog(str(r["message"])))
 
     def _frame(self, r: Mapping[str, Any]) -> None:
         self._at(int(r["episode"]), int(r["env_step"]))

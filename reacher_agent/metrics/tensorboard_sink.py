@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 TIME_PARTS = {"env": "Environment", "act": "Act", "learn": "Learn"}
-TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note", "host", "lesson")
+TEXT_EVENTS = ("solved", "checkpoint", "interrupted", "note", "host", "lesson", "final")
 
 
 class TensorBoardSink:
@@ -82,7 +82,10 @@ class TensorBoardSink:
             self._episode(record)
         elif event == "profiling":
             self._profiling(record)
-        elif event in TEXT_EVENTS:
+        elif event == "final":
+            for c in record["candidates"]:
+                self._scalar(f"Profiling/Final/{c['name']}", c["score"])
+        if event in TEXT_EVENTS:
             from tensorboardX.summary import text
 
             self._add(text("Events", f"{event}: {record.get('message', '')}"), "Events")

@@ -1,0 +1,192 @@
+"""The run's last round, before it deploys: what ``Reacher.onnx`` is.
+
+A run stops between profiling rounds (solved, its budget), and DDPG's deterministic policy
+swings by several points within a few episodes, so the policy it ends with is a draw from that
+spread. Before it writes ``Reacher.onnx`` the run holds one more round, in the paper's terms:
+the policy it ends with (``last``) against the last one a profiling round accepted
+(``accepted``); with profiling off, against the policies of its last checkpoints. Each is the
+ML-Agents model it would deploy, scored through onnxruntime (as Unity runs it, and as
+``reacher-eval`` and ``reacher-select`` score models) on the same episodes of all the arms:
+seeds of the final round's own (:data:`FINAL_SEED`), the build's default values for the
+environment parameters that vary. The higher mean return is deployed, a tie going to the older
+policy (the paper's rule); ``selection.json`` records it as ``reacher-select`` does. The
+deployed model's score is what ``reacher-eval MODEL --episodes E --seed FINAL_SEED`` prints.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from reacher_agent.evaluation import evaluate
+from reacher_agent.onnx_model import OnnxPolicy
+from reacher_agent.paths import RunPaths, list_checkpoints
+from reacher_agent.selection import Saved, Selection, deploy, select
+from unity_env.arms import ArmsEnv
+
+FINAL_SEED = 424242  # the final round's environment seeds: FINAL_SEED + episode
+ActorParams = dict[str, torch.Tensor]
+
+
+class FinalResult(NamedTuple):
+    """What the final round scored and deployed."""
+
+    selection: Selection  # every candidate's model and mean score, the best
+    names: dict[int, str]  # candidate (by its episode) -> last, accepted or checkpoint
+    episodes: int  # of all the arms, per candidate
+    seed: int
+    decisions: int
+    eval_time: float
+    deployed: Path
+    solved_score: float
+
+    def record(self, episode: int) -> dict[str, Any]:
+        """The ``final`` event of ``metrics.jsonl``."""
+        best = self.selection.best
+        return {
+            "event": "final",
+            "episode": episode,
+            "candidates": [
+                {
+                    "name": self.names[s.episode],
+                    "episode": s.episode,
+                    "score": score,
+                    "model": str(s.model),
+                }
+                for s, score in self.selection.scored
+            ],
+            "winner": self.names[best.episode],
+            "winner_episode": best.episode,
+            "score": self.selection.best_score,
+            "eval_episodes": self.episodes * len(self.selection.scored),
+            "seed": self.seed,
+            "eval_time": self.eval_time,
+            "deployed": str(self.deployed),
+            "message": self.line(),
+        }
+
+    def line(self) -> str:
+        """What the run says last: what it deployed and how it scored."""
+        best, score = self.selection.best, self.selection.best_score
+        others = "".join(
+            f"; {WHAT[self.names[s.episode]]} (episode {s.episode}) scored {v:.2f}"
+            for s, v in self.selection.scored
+            if s != best
+        )
+        below = (
+            f". That is below the solved score {self.solved_score:g}: train longer, or choose "
+            "among more snapshots (checkpoint.keep_models, then reacher-select)"
+            if score < self.solved_score
+            else ""
+        )
+        return (
+            f"{self.deployed.name}: {WHAT[self.names[best.episode]]} (episode {best.episode}), "
+            f"{score:.2f} over {self.episodes} episodes of every arm{others}{below}. "
+            f"reacher-eval {self.deployed} --episodes {self.episodes} --seed {self.seed} scores "
+            "it again"
+        )
+
+
+WHAT = {"last": "the policy the run ended with", "accepted": "the policy the last round accepted",
+        "checkpoint": "the policy of an earlier checkpoint"}  # fmt: skip
+
+
+class FinalRound:
+    """Chooses the model a run deploys.
+
+    Args:
+        env: the run's environment.
+        paths: the run's folder.
+        behavior_name: names the model (``Reacher.onnx``).
+        export: writes an earlier policy (its actor's parameters) as a model at a path.
+        accepted: the last profiling round's episode and the actor it accepted, or None
+            (profiling off, or no round held yet).
+        episodes: episodes of all the arms per candidate.
+        options: the environment parameters to score on (None: leave them as they are).
+        solved_score: below it, the run's last line says so.
+    """
+
+    def __init__(
+        self,
+        env: ArmsEnv,
+        paths: RunPaths,
+        behavior_name: str,
+        export: Callable[[ActorParams, Path], Path],
+        accepted: Callable[[], tuple[int, ActorParams] | None],
+        episodes: int,
+        options: Mapping[str, float] | None = None,
+        solved_score: float = 30.0,
+    ) -> None:
+        self.env = env
+        self.paths = paths
+        self.behavior_name = behavior_name
+        self.export = export
+        self.accepted = accepted
+        self.episodes = episodes
+        self.options = options
+        self.solved_score = solved_score
+
+    def candidates(self, episode: int, last_checkpoint: Path) -> tuple[list[Saved], dict[int, str]]:
+        """The policies to compare, oldest first: the last, and the accepted one (written as
+        the model of its round's episode, as ``checkpoint.keep_models`` would keep it) or the
+        earlier checkpoints'."""
+        name = self.paths.model(self.behavior_name).name
+        last = Saved(episode, last_checkpoint / name)
+        accepted = self.accepted()
+        if accepted is None:
+            earlier = [
+                Saved(int(c.name.rsplit("-", 1)[1]), c / name)
+                for c in list_checkpoints(self.paths.checkpoints)
+                if c != last_checkpoint and (c / name).exists()
+            ]
+            names = {s.episode: "checkpoint" for s in earlier}
+            return [*earlier, last], {**names, episode: "last"}
+        at, params = accepted
+        if at >= episode:  # the run ended with the round: the last policy is the accepted one
+            return [last], {episode: "last"}
+        model = self.paths.kept_model(self.behavior_name, at)
+        model.parent.mkdir(exist_ok=True)
+        self.export(params, model)
+        return [Saved(at, model), last], {at: "accepted", episode: "last"}
+
+    def run(self, episode: int, last_checkpoint: Path) -> FinalResult:
+        """Score the candidates, deploy the best as the run's model; what was done."""
+        started = time.perf_counter()
+        saved, names = self.candidates(episode, last_checkpoint)
+        policies: list[_Counting] = []
+
+        def score(models: list[Path]) -> list[float]:
+            policies.extend(_Counting(OnnxPolicy(m, self.env.obs_dim, self.env.act_dim))
+                            for m in models)  # fmt: skip
+            return [float(evaluate(self.env, p, self.episodes, FINAL_SEED, self.options).mean())
+                    for p in policies]  # fmt: skip
+
+        chosen = select(saved, score)
+        decisions = sum(p.decisions for p in policies)
+        settings = {"episodes": self.episodes, "seed": FINAL_SEED, "every": None,
+                    "final_round": True}  # fmt: skip
+        deployed = deploy(self.paths, chosen, settings)
+        return FinalResult(
+            chosen, names, self.episodes, FINAL_SEED, decisions, time.perf_counter() - started,
+            deployed, self.solved_score,
+        )  # fmt: skip
+
+
+class _Counting:
+    """A policy that counts its decisions (the round's cost, in environment steps)."""
+
+    def __init__(self, policy: OnnxPolicy) -> None:
+        self.policy = policy
+        self.decisions = 0
+
+    def reset(self) -> None:
+        self.policy.reset()
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        self.decisions += 1
+        return self.policy(obs)
