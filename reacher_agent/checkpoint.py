@@ -25,7 +25,7 @@ import torch
 
 from reacher_agent import stopping
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.paths import RunPaths, checkpoint_name, list_checkpoints
+from reacher_agent.paths import NoSuchTarget, RunPaths, checkpoint_name, list_checkpoints
 
 FORMAT = "reacher-agent-checkpoint"
 VERSION = 2  # 2: one state dict per component; 1 (read and upgraded): one flat dict
@@ -198,7 +198,7 @@ def find_checkpoint(target: Path) -> tuple[Path, RunPaths]:
     checkpoint folder (``<run>/checkpoints/episode-NNNNNN``)."""
     target = Path(target)
     if not target.exists():
-        raise FileNotFoundError(f"{target} does not exist")
+        raise NoSuchTarget(f"{target} does not exist")
     if (target / STATE_FILE).exists():
         run = RunPaths.of_checkpoint(target)
         checkpoint = target
@@ -206,8 +206,8 @@ def find_checkpoint(target: Path) -> tuple[Path, RunPaths]:
         run = RunPaths(target)
         found = list_checkpoints(run.checkpoints)
         if not found:
-            raise FileNotFoundError(f"{target} is neither a checkpoint nor a run with checkpoints")
+            raise NoSuchTarget(f"{target} is neither a checkpoint nor a run with checkpoints")
         checkpoint = found[-1]
     if not run.config.exists():
-        raise FileNotFoundError(f"{run.config} is missing: cannot tell how the policy was trained")
+        raise NoSuchTarget(f"{run.config} is missing: cannot tell how the policy was trained")
     return checkpoint, run

@@ -120,6 +120,10 @@ class RunPaths:
         return self.root
 
 
+class NoSuchTarget(FileNotFoundError):
+    """A path a command was given that holds no run, checkpoint or model it can use."""
+
+
 def model_file_name(behavior_name: str) -> str:
     """``Reacher?team=0`` -> ``Reacher.onnx``."""
     return behavior_name.split("?", 1)[0] + ".onnx"

@@ -37,7 +37,7 @@ from reacher_agent.trainer_faces import (
     ProfilerFace,
     TrainSettings,
 )
-from unity_env.arms import ArmsEnv, EnvironmentCrashed, RestartBudget
+from unity_env.arms import ArmsEnv, EnvironmentCrashed, EnvironmentFault, RestartBudget
 
 
 @dataclass
@@ -137,6 +137,13 @@ class Trainer:
             by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.stopping)
             self.checkpoint("interrupted", f"interrupted ({by}): saved {{path}}; continue with "
                             "--resume")  # fmt: skip
+        except EnvironmentFault as fault:  # what a restart cannot mend: the same save, then stop
+            self.checkpoint("interrupted", "stopped, as the environment failed: saved {path}; "
+                            "continue with --resume once it is fixed")  # fmt: skip
+            raise EnvironmentFault(
+                f"{fault}. The run saved {self.last_checkpoint} ({self.progress.episode} "
+                "episodes done); continue it with the same command and --resume"
+            ) from None
         p = self.progress
         return TrainSummary(p.episode, p.solved_episode, interrupted, self.last_checkpoint, final)
 
@@ -361,7 +368,7 @@ class Trainer:
 
     def _recover(self, error: EnvironmentCrashed, what: str) -> None:
         """Restart a crashed environment (within the run's budget of restarts). If it cannot
-        be brought back, the run saves what it has learned before it stops."""
+        be brought back, that is a fault: the run saves what it has learned and stops."""
         try:
             count = self.restarts.spend(error)
             self.sinks.write(
@@ -370,9 +377,11 @@ class Trainer:
                  f"({count}/{self.restarts.limit}) and {what}"}
             )  # fmt: skip
             moved = self.env.restart()
-        except Exception:
-            self.checkpoint("interrupted", "the environment could not be brought back: saved "
-                            "{path}; continue with --resume once it is fixed")  # fmt: skip
+        except EnvironmentFault:
             raise
+        except Exception as failure:  # the budget is spent, or the relaunch failed
+            raise EnvironmentFault(
+                f"the environment could not be brought back: {failure}"
+            ) from None
         if moved:
             self.sinks.write({"event": "note", "message": moved})

@@ -17,7 +17,7 @@ from reacher_agent.metrics import Sinks
 from reacher_agent.metrics.jsonl import JsonlSink
 from reacher_agent.trainer import Trainer
 from reacher_agent.trainer_faces import TrainSettings
-from unity_env.arms import ArmStep, EnvironmentCrashed
+from unity_env.arms import ArmStep, EnvironmentCrashed, EnvironmentFault
 
 ARMS, OBS, ACT, LENGTH = 4, 3, 2, 10
 
@@ -198,12 +198,25 @@ def test_a_restart_that_had_to_move_says_so(tmp_path):
 def test_restarts_are_bounded(tmp_path):
     env = ToyEnv(fail={n: EnvironmentCrashed("gone") for n in range(1, 10)})
     trainer, sink, _ = make_trainer(tmp_path, env=env, max_restarts=2)
-    with pytest.raises(EnvironmentCrashed, match="restarted 2 times already"):
+    with pytest.raises(EnvironmentFault, match="could not be brought back: .*restarted 2 times"):
         trainer.run()
     assert env.restarts == 2 and len(sink.of("note")) == 2
     # what it learned is saved before it stops
     [stopped] = sink.of("interrupted")
-    assert "could not be brought back" in stopped["message"] and "--resume" in stopped["message"]
+    assert "environment failed" in stopped["message"] and "--resume" in stopped["message"]
+
+
+def test_a_fault_a_restart_cannot_mend_saves_and_stops_saying_how_to_continue(tmp_path):
+    env = ToyEnv(fail={3: EnvironmentFault("the build exited by itself (status 0)")})
+    trainer, sink, checkpoints = make_trainer(tmp_path, env=env, variant="vanilla")
+    with pytest.raises(EnvironmentFault) as fault:
+        trainer.run()
+    assert env.restarts == 0 and sorted(checkpoints.saved) == [2]  # not restarted: saved
+    message = str(fault.value)
+    assert message.startswith("the build exited by itself (status 0). The run saved ")
+    assert "(2 episodes done)" in message and "--resume" in message
+    [stopped] = sink.of("interrupted")
+    assert stopped["episode"] == 2
 
 
 def test_ctrl_c_saves_a_checkpoint_of_the_episodes_done(tmp_path):

@@ -333,7 +333,7 @@ def spec(obs_sizes, continuous=4, discrete=()):
 
 def adapter_over(specs):
     env = UnityReacher.__new__(UnityReacher)  # no launch: only the spec reading is tested
-    env._env = FakeUnity(specs)
+    env._env, env.file_name, env.worker_id, env.launches = FakeUnity(specs), "Fake.x86_64", 0, 1
     env._read_spec()
     return env
 

@@ -28,7 +28,15 @@ class UnityBuildError(RuntimeError):
 
 
 class EnvironmentCrashed(RuntimeError):
-    """The environment died mid-episode; ``restart()`` brings it back (the episode is lost)."""
+    """The environment died or misbehaved mid-episode in a way a restart may mend (a build that
+    exits or stops answering, NaN in what it sends); ``restart()`` brings it back and the
+    episode is played again."""
+
+
+class EnvironmentFault(RuntimeError):
+    """The environment misbehaved in a way a restart cannot mend (another build at the same
+    path, a player closed by hand, an unstable simulation, a build that cannot be brought
+    back): a run saves a checkpoint and stops with this message, which says what to do."""
 
 
 class RestartBudget:

@@ -12,6 +12,9 @@ spec conversions, close) is mlagents-envs' own code.
 2. **The action message** (``_generate_step_input``, a private method): the same message, built
    from the actions as Python lists instead of one numpy row at a time (a quarter of the
    client's time per decision otherwise).
+3. **NaN and Inf** (``_update_state``, a private method): mlagents-envs raises a bare
+   ``RuntimeError("The observations provided had NaN values.")``, naming no agent; when it
+   does, the message is searched for the agent and value, and :class:`BadValues` names them.
 
 Both depend on mlagents-envs 0.28.0's internals, which is why that version is pinned exactly;
 ``tests/test_unity.py`` checks them against it (the same bytes on the wire, the same
@@ -21,6 +24,7 @@ observations as the direct stand-in).
 from __future__ import annotations
 
 import atexit
+import math
 import queue
 import socket
 import time
@@ -28,6 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import grpc
 import mlagents_envs
+import numpy as np
 from mlagents_envs.communicator import Communicator, PollCallback
 from mlagents_envs.communicator_objects.command_pb2 import STEP
 from mlagents_envs.communicator_objects.unity_input_pb2 import UnityInputProto
@@ -40,6 +45,8 @@ from mlagents_envs.communicator_objects.unity_to_external_pb2_grpc import (
 )
 from mlagents_envs.environment import UnityEnvironment
 from mlagents_envs.exception import UnityTimeOutException, UnityWorkerInUseException
+
+from unity_env.arms import EnvironmentCrashed
 
 PINNED = "0.28.0"
 if mlagents_envs.__version__ != PINNED:
@@ -175,6 +182,33 @@ class LoopbackCommunicator(Communicator):
             self.is_open = False
 
 
+class BadValues(EnvironmentCrashed):
+    """The build sent NaN or Inf in an observation or a reward. In Unity that is most often one
+    arm's physics blowing up (PhysX under large torques), which a fresh launch does not repeat,
+    and no such value reached the learner: the build is restarted and the episode played
+    again, as after a crash; if it comes back every time, the run stops (max_restarts)."""
+
+
+def find_bad_values(output) -> str:
+    """The first agent, observation element or reward that is NaN or Inf (or too large for
+    mlagents-envs' check, which takes a mean) in a ``UnityRLOutputProto``."""
+    largest = (0.0, "")
+    for behavior, infos in output.agentInfos.items():
+        for info in infos.value:
+            where = f"agent {behavior}?agent_id={info.id}"
+            if not math.isfinite(info.reward):
+                return f"{info.reward} in the reward of {where}"
+            for o, observation in enumerate(info.observations):
+                values = np.asarray(observation.float_data.data, dtype=np.float64)
+                bad = np.flatnonzero(~np.isfinite(values))
+                if bad.size:
+                    index = f"{o}:{bad[0]}" if len(info.observations) > 1 else f"{bad[0]}"
+                    return f"{values[bad[0]]} in observation {index} of {where}"
+                if values.size and np.abs(values).max() > largest[0]:
+                    largest = (float(np.abs(values).max()), where)
+    return f"an observation too large to average ({largest[0]:.3g}, {largest[1]})"
+
+
 class ReacherUnityEnvironment(UnityEnvironment):
     """``UnityEnvironment`` with :class:`LoopbackCommunicator` and the faster action message.
 
@@ -195,6 +229,14 @@ class ReacherUnityEnvironment(UnityEnvironment):
 
     def _get_communicator(self, worker_id: int, base_port: int, timeout_wait: int):
         return LoopbackCommunicator(worker_id, base_port, timeout_wait, bind=self._bind)
+
+    def _update_state(self, output) -> None:
+        try:
+            super()._update_state(output)
+        except RuntimeError as error:  # mlagents-envs' NaN and Inf checks (rpc_utils)
+            if "NaN" not in str(error) and "Infinite" not in str(error):
+                raise
+            raise BadValues(find_bad_values(output)) from None
 
     def _generate_step_input(self, vector_action) -> UnityInputProto:
         # The same message as UnityEnvironment._generate_step_input (tested byte for byte).

@@ -19,7 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from unity_env.arms import ArmsEnv, ArmStep, EnvironmentCrashed
+from unity_env.arms import ArmsEnv, ArmStep, EnvironmentCrashed, EnvironmentFault
 
 
 def env_seed(seed: int | None, index: int) -> int | None:
@@ -203,7 +203,8 @@ class MultiArmsEnv:
         return sent
 
     def _receive_all(self, sent: list[bool]) -> list[Any]:
-        results, crash = [], None
+        results: list[Any] = []
+        crash: Exception | None = None
         for i, w in enumerate(self.workers):
             try:
                 if not sent[i]:
@@ -211,7 +212,11 @@ class MultiArmsEnv:
                 results.append(w.receive())
             except EnvironmentCrashed as error:
                 self.crashed.add(i)
-                crash = crash or EnvironmentCrashed(f"{self.names[i]}: {error}")
+                crash = crash or type(error)(f"{self.names[i]}: {error}")
+                results.append(None)
+            except EnvironmentFault as error:  # a stop: every answer is still collected first
+                named = f"{self.names[i]}: {error}" if len(self.workers) > 1 else str(error)
+                crash = crash or type(error)(named)
                 results.append(None)
         if crash is not None:
             raise crash

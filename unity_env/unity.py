@@ -28,8 +28,14 @@ from mlagents_envs.side_channel.environment_parameters_channel import (
     EnvironmentParametersChannel,
 )
 
-from unity_env.arms import ArmStep, EnvironmentCrashed, UnityBuildError, check_actions
-from unity_env.mlagents_client import LOOPBACK, ReacherUnityEnvironment
+from unity_env.arms import (
+    ArmStep,
+    EnvironmentCrashed,
+    EnvironmentFault,
+    UnityBuildError,
+    check_actions,
+)
+from unity_env.mlagents_client import LOOPBACK, BadValues, ReacherUnityEnvironment
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
 CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
@@ -43,6 +49,21 @@ class PortTaken(UnityBuildError):
 
 class BuildCrashed(UnityBuildError, EnvironmentCrashed):
     """The build died or stopped answering in the middle of a run (it can be restarted)."""
+
+
+class NoAgents(EnvironmentCrashed):
+    """The build stopped sending its arms' steps (a scene that reloaded, agents disabled): a
+    restart may bring them back."""
+
+
+class BuildExited(EnvironmentFault):
+    """The build exited by itself with status 0 mid-episode: its window was closed, or it quit.
+    That is someone's decision, not a crash, so the run does not launch it again; it saves and
+    stops."""
+
+
+class SpecChanged(EnvironmentFault):
+    """The build the run relaunched is not the one it trained on (other sizes or behavior)."""
 
 
 def check_build(file_name: str | os.PathLike) -> Path:
@@ -104,6 +125,7 @@ class UnityReacher:
         self.engine_settings = {"quality_level": quality_level, "width": width, "height": height}
         self.bind = bind
         self.launches = 0
+        self._decision = 0  # decisions into the episode, for messages
         self._env: ReacherUnityEnvironment | None = None
         self._launch()
 
@@ -112,6 +134,11 @@ class UnityReacher:
     @property
     def num_arms(self) -> int:
         return len(self.agent_ids)
+
+    @property
+    def name(self) -> str:
+        """The build, as messages name it."""
+        return f"the build {self.file_name or '(Unity Editor)'} (worker id {self.worker_id})"
 
     @property
     def log_path(self) -> Path | None:
@@ -135,6 +162,7 @@ class UnityReacher:
             self._next_obs = self._decision_obs(require_all=True)
         obs, self._next_obs = self._next_obs, None
         self._done = np.zeros(self.num_arms, dtype=bool)
+        self._decision = 0
         return obs
 
     def step(self, actions: np.ndarray) -> ArmStep:
@@ -146,6 +174,7 @@ class UnityReacher:
         self._env.set_actions(
             self.behavior_name, ActionTuple(continuous=actions[rows].astype(np.float32))
         )
+        self._decision += 1
         self._call(self._env.step)
         decision, terminal = self._env.get_steps(self.behavior_name)
 
@@ -168,14 +197,19 @@ class UnityReacher:
             terminated[t_rows] = ~terminal.interrupted
             seen[t_rows] = True
         if not seen.all():
-            missing = self.agent_ids[int(np.flatnonzero(~seen)[0])]
-            raise UnityBuildError(f"the build sent no step for agent {missing!r}")
+            missing = [self.agent_ids[i] for i in np.flatnonzero(~seen)]
+            what = "no agents" if len(missing) == n else f"no step for agent {missing[0]!r}"
+            raise NoAgents(
+                f"{self.name} sent {what} (behavior {self.behavior_name!r}) at decision "
+                f"{self._decision} of its episode"
+            )
         ended = terminated | truncated
         if ended.any():
             if not ended.all():
-                raise UnityBuildError(
-                    "arms ended their episodes at different steps; this adapter expects the "
-                    "Reacher's episodes, which all arms start and end together"
+                raise EnvironmentFault(
+                    f"{self.name}: its arms ended their episodes at different steps (decision "
+                    f"{self._decision}); this adapter expects the Reacher's episodes, which all "
+                    "arms start and end together: train on a build of the Reacher scene"
                 )
             self._done[:] = True
             # Unity restarted them at once: their next episode's first observations
@@ -273,6 +307,11 @@ class UnityReacher:
 
     def _read_spec(self) -> None:
         specs = dict(self._env.behavior_specs)
+        if not specs:  # a behavior is known by its first agents
+            raise UnityBuildError(
+                f"{self.name} has no agents (it sent no behavior): is the Reacher scene's "
+                "agent enabled?"
+            )
         if len(specs) != 1:
             raise UnityBuildError(
                 f"the build has {len(specs)} behaviors ({', '.join(specs) or 'none'}); "
@@ -292,10 +331,25 @@ class UnityReacher:
         decision, _ = self._env.get_steps(self.behavior_name)
         ids = sorted(int(i) for i in decision.agent_id)
         if not ids:
-            raise UnityBuildError(f"behavior {self.behavior_name!r} has no agents")
+            raise UnityBuildError(
+                f"{self.name} has no agents for its behavior {self.behavior_name!r}: is the "
+                "Reacher scene's agent enabled?"
+            )
+        spec_now = self._spec_text(len(ids))
+        if self.launches > 1 and spec_now != self._spec:  # a relaunch: the same build?
+            raise SpecChanged(
+                f"{self.name} came back as another build: {spec_now}, where the run trained on "
+                f"{self._spec}. Put the build the run trained on back at that path (or train a "
+                "new run on this one)"
+            )
+        self._spec = spec_now
         self._agent_ids = ids
         self._row_of = {agent_id: row for row, agent_id in enumerate(ids)}
         self.agent_ids = tuple(f"{self.behavior_name}?agent_id={i}" for i in ids)
+
+    def _spec_text(self, arms: int) -> str:
+        return (f"behavior {self.behavior_name!r}, {arms} arms, {self.obs_dim} observations "
+                f"and {self.act_dim} actions each")  # fmt: skip
 
     def _rows(self, agent_ids: np.ndarray) -> np.ndarray:
         try:
@@ -324,10 +378,21 @@ class UnityReacher:
         self._params_to_send = {}
 
     def _call(self, fn) -> None:
-        """Call into the build; a dead or silent build becomes :class:`BuildCrashed`."""
+        """Call into the build; a dead or silent build becomes :class:`BuildCrashed`, one
+        that exited by itself :class:`BuildExited`, NaN or Inf in what it sent
+        :class:`BadValues`."""
+        where = f" (its log: {self.log_path})" if self.log_path else ""
         try:
             fn()
+        except BadValues as error:
+            raise BadValues(f"{self.name} sent {error} at decision {self._decision} of its "
+                            f"episode{where}") from None  # fmt: skip
         except (UnityCommunicatorStoppedException, UnityEnvironmentException,
                 UnityTimeOutException) as error:  # fmt: skip
-            where = f" (its log: {self.log_path})" if self.log_path else ""
-            raise BuildCrashed(f"the Unity build stopped answering: {error}{where}") from None
+            process = getattr(self._env, "_process", None)
+            if process is not None and process.poll() == 0:
+                raise BuildExited(
+                    f"{self.name} exited by itself (status 0) at decision {self._decision} "
+                    f"of its episode: its window was closed, or it quit{where}"
+                ) from None
+            raise BuildCrashed(f"{self.name} stopped answering: {error}{where}") from None

@@ -166,11 +166,70 @@ def env_overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
+# The errors a command reports in one line (their message says what to do), and their exit
+# codes: 2 for what was asked (a configuration, a path, a port), 1 for what failed while doing
+# it. Named by module and class, so that matching an error loads none of their modules; the
+# first entry the error is an instance of wins (a build that dies mid-run is a failure, though
+# build errors at the start are the user's to fix).
+ERRORS: list[tuple[str, int]] = [
+    ("reacher_agent.config.ConfigError", EXIT_USAGE),
+    ("reacher_agent.run.RunError", EXIT_USAGE),
+    ("reacher_agent.paths.NoSuchTarget", EXIT_USAGE),
+    ("reacher_agent.selection.SelectionError", EXIT_USAGE),
+    ("unity_env.unity.BuildCrashed", EXIT_FAILED),
+    ("unity_env.arms.UnityBuildError", EXIT_USAGE),
+    ("unity_env.arms.EnvironmentCrashed", EXIT_FAILED),
+    ("unity_env.arms.EnvironmentFault", EXIT_FAILED),
+    ("reacher_agent.checkpoint.CheckpointError", EXIT_FAILED),
+    ("reacher_agent.onnx_model.ExportError", EXIT_FAILED),
+    ("builtins.OSError", EXIT_FAILED),  # a full disk, a lost folder
+]
+REPORT = 'the README\'s "Reporting a problem"'
+
+
+def exit_code(error: BaseException) -> int | None:
+    """The exit code of an error in :data:`ERRORS`; None for an unexpected one."""
+    names = {f"{c.__module__}.{c.__qualname__}" for c in type(error).__mro__}
+    return next((code for name, code in ERRORS if name in names), None)
+
+
+def report(error: Exception, prog: str, log_folder: Path | None = None, hint: str = "") -> int:
+    """One line for ``error``, and its exit code. An unexpected error (a bug) also says where to
+    report it, and its traceback goes into ``<log_folder>/<prog>-error.log`` (the run's folder;
+    the temporary folder when there is none)."""
+    code = exit_code(error)
+    if code is not None:
+        return fail(f"{error}{f'; {hint}' if hint else ''}", code)
+    import tempfile
+    import time
+    import traceback
+
+    folder = log_folder if log_folder is not None and log_folder.is_dir() else None
+    log = (folder or Path(tempfile.gettempdir())) / f"{prog}-error.log"
+    try:
+        with log.open("a") as out:
+            out.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {prog} {sys.argv[1:]}\n")
+            out.write("".join(traceback.format_exception(error)))
+        kept = f"its traceback is in {log}"
+    except OSError:
+        kept = "its traceback could not be written: run it again with python -X dev"
+    return fail(
+        f"{prog} stopped on an unexpected error, {type(error).__name__}: {error}"
+        f"{f'; {hint}' if hint else ''}. This is a bug in reacher-agent; {kept}. Please report "
+        f"it with that file ({REPORT})",
+        EXIT_FAILED,
+    )
+
+
 def run_entry(main: Callable[[], int]) -> None:
-    """A console script: run ``main``, let a stop signal's handler finish, exit with the code."""
+    """A console script: run ``main``, let a stop signal's handler finish, exit with the code.
+    An error ``main`` did not report is reported here (:func:`report`), never a traceback."""
     from reacher_agent import stopping
 
-    code = main()
+    try:
+        code = main()
+    except Exception as error:
+        code = report(error, Path(sys.argv[0]).name or "reacher-agent")
     if stopping.installed() is not None:
         stopping.installed().exiting()
     sys.exit(code)

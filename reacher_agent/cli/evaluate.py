@@ -10,7 +10,6 @@ from pathlib import Path
 
 from reacher_agent.cli import (
     EVAL_SEED,
-    EXIT_FAILED,
     EXIT_OK,
     EXIT_USAGE,
     add_env_arguments,
@@ -18,11 +17,12 @@ from reacher_agent.cli import (
     env_overrides,
     env_set_overrides,
     fail,
+    report,
     reproducibility_of,
     run_entry,
     set_up_process,
 )
-from reacher_agent.config import ConfigError, apply_overrides, build_config, read_yaml
+from reacher_agent.config import apply_overrides, build_config, read_yaml
 
 
 def eval_parser() -> argparse.ArgumentParser:
@@ -77,11 +77,9 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
 
     stop = stopping.install()
     set_up_process(reproducibility_of(args.target))
-    from reacher_agent.checkpoint import CheckpointError, find_checkpoint
-    from reacher_agent.onnx_model import ExportError
-    from reacher_agent.paths import RunPaths
+    from reacher_agent.checkpoint import find_checkpoint
+    from reacher_agent.paths import NoSuchTarget, RunPaths
     from reacher_agent.trained import evaluate_checkpoint, evaluate_model
-    from unity_env.arms import EnvironmentCrashed, UnityBuildError
 
     rows = []
     try:
@@ -90,7 +88,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         overrides = [*env_set, *env_overrides(args), *flags]
         if args.target.suffix == ".onnx":
             if not args.target.is_file():
-                raise FileNotFoundError(f"{args.target} does not exist")
+                raise NoSuchTarget(f"{args.target} does not exist")
             run = RunPaths.holding(args.target)
             base = read_yaml(run.config) if run is not None else {}
             what = f"model {args.target}"
@@ -115,10 +113,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{stop.name}: evaluation stopped", file=sys.stderr)
         return stop.exit_code
-    except (ConfigError, FileNotFoundError, UnityBuildError) as error:
-        return fail(str(error), EXIT_USAGE)
-    except (CheckpointError, EnvironmentCrashed, ExportError) as error:
-        return fail(str(error), EXIT_FAILED)
+    except Exception as error:
+        return report(error, "reacher-eval")
     print(what)
     if points:
         print(robustness_table(rows, args.episodes, args.seed))

@@ -6,8 +6,8 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from reacher_agent.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, fail, run_entry, set_up_process
-from reacher_agent.config import ConfigError, build_config, read_yaml
+from reacher_agent.cli import EXIT_OK, report, run_entry, set_up_process
+from reacher_agent.config import build_config, read_yaml
 
 
 def export_parser() -> argparse.ArgumentParser:
@@ -35,8 +35,8 @@ def export_parser() -> argparse.ArgumentParser:
 def export_main(argv: Sequence[str] | None = None) -> int:
     args = export_parser().parse_args(argv)
     set_up_process()  # writes the weights: no figure depends on the code paths
-    from reacher_agent.checkpoint import STATE_FILE, CheckpointError, find_checkpoint
-    from reacher_agent.onnx_model import ExportError, check_model
+    from reacher_agent.checkpoint import STATE_FILE, find_checkpoint
+    from reacher_agent.onnx_model import check_model
     from reacher_agent.trained import export_checkpoint
 
     try:
@@ -45,10 +45,8 @@ def export_main(argv: Sequence[str] | None = None) -> int:
         folder = None if (args.target / STATE_FILE).exists() else run.root
         written = export_checkpoint(config, checkpoint, args.output, folder)
         info = check_model(written)
-    except (ConfigError, FileNotFoundError) as error:
-        return fail(str(error), EXIT_USAGE)
-    except (CheckpointError, ExportError) as error:
-        return fail(str(error), EXIT_FAILED)
+    except Exception as error:
+        return report(error, "reacher-export")
     size = written.stat().st_size / 1024
     print(
         f"wrote {written} ({size:.0f} KiB; {info.obs_size} observations, {info.act_size} "

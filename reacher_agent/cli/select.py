@@ -9,14 +9,12 @@ from pathlib import Path
 
 from reacher_agent.cli import (
     EVAL_SEED,
-    EXIT_FAILED,
     EXIT_OK,
-    EXIT_USAGE,
     add_env_arguments,
     add_env_set_argument,
     env_overrides,
     env_set_overrides,
-    fail,
+    report,
     reproducibility_of,
     run_entry,
     set_up_process,
@@ -65,11 +63,9 @@ def select_main(argv: Sequence[str] | None = None) -> int:
     stop = stopping.install()
     set_up_process(reproducibility_of(args.run))
     from reacher_agent import selection
-    from reacher_agent.onnx_model import ExportError
     from reacher_agent.paths import RunPaths
     from reacher_agent.run import held_by
     from reacher_agent.trained import evaluate_models
-    from unity_env.arms import EnvironmentCrashed, UnityBuildError
 
     run = RunPaths(args.run)
     try:
@@ -105,10 +101,8 @@ def select_main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{stop.name}: selection stopped; Reacher.onnx is unchanged", file=sys.stderr)
         return stop.exit_code
-    except (ConfigError, selection.SelectionError, UnityBuildError) as error:
-        return fail(str(error), EXIT_USAGE)
-    except (EnvironmentCrashed, ExportError) as error:
-        return fail(str(error), EXIT_FAILED)
+    except Exception as error:
+        return report(error, "reacher-select")
     print(selection.format_table(chosen))
     best = f"episode {chosen.best.episode} ({chosen.best_score:.2f})"
     if args.dry_run:

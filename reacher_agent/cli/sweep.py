@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from reacher_agent.cli import EXIT_OK, EXIT_USAGE, fail, run_entry
+from reacher_agent.cli import EXIT_OK, EXIT_USAGE, fail, report, run_entry
 from reacher_agent.config import ConfigError
 
 
@@ -75,10 +75,10 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     stop = stopping.install()  # the running trials save a checkpoint and stop
     try:
         return run_sweep(args.sweep_file, args.results_dir, args.address)
-    except ConfigError as error:
-        return fail(str(error), EXIT_USAGE)
     except KeyboardInterrupt:
         return stop.exit_code
+    except Exception as error:
+        return report(error, "reacher-sweep")
 
 
 def summarize_main(argv: Sequence[str]) -> int:

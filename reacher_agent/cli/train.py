@@ -8,13 +8,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from reacher_agent.cli import (
-    EXIT_FAILED,
     EXIT_OK,
     EXIT_USAGE,
     add_env_arguments,
     env_overrides,
     fail,
     given,
+    report,
     run_entry,
     set_up_process,
 )
@@ -150,10 +150,8 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         return fail(str(error), EXIT_USAGE)
     set_up_process(config.train.reproducibility)
     # torch loads here, not for --help or a configuration error
-    from reacher_agent.checkpoint import CheckpointError
     from reacher_agent.run import RunError, prepare_run
     from reacher_agent.train import train
-    from unity_env.arms import EnvironmentCrashed, UnityBuildError
 
     try:
         prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
@@ -166,12 +164,9 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # before training began or after it ended: nothing to save
         print(f"{stop.name}: stopped; continue with --resume", file=sys.stderr)
         return stop.exit_code
-    except (CheckpointError, EnvironmentCrashed) as error:
-        return fail(str(error), EXIT_FAILED)
-    except (RunError, UnityBuildError) as error:
-        return fail(str(error), EXIT_USAGE)
-    except OSError as error:  # metrics.jsonl, the recording: a full disk, a lost folder
-        return fail(f"{error}; {_last_good(paths)}", EXIT_FAILED)
+    except Exception as error:  # metrics.jsonl, the recording: a full disk, a lost folder
+        hint = _last_good(paths) if isinstance(error, OSError) else ""
+        return report(error, "reacher-train", paths.root, hint)
     solved = (
         f"solved at episode {summary.solved_episode}"
         if summary.solved_episode is not None

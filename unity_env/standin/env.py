@@ -21,7 +21,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from unity_env.arms import ArmStep, check_actions
+from unity_env.arms import ArmStep, EnvironmentFault, check_actions
 from unity_env.geometry import goal_radius
 from unity_env.spec import (
     ACT_DIM,
@@ -49,7 +49,11 @@ ANGULAR_DRAG = 0.05  # Rigidbody.angularDrag of both links in the prefab
 DEFAULT_MAX_ANGULAR_SPEED = 7.0
 
 _SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-_BAD_ACCELERATION = int(mujoco.mjtWarning.mjWARN_BADQACC)
+# MuJoCo's warnings of a blown-up state (NaN, Inf or huge values), on which it resets the
+# simulation and carries on silently
+_UNSTABLE = {int(mujoco.mjtWarning.mjWARN_BADQPOS): "position",
+             int(mujoco.mjtWarning.mjWARN_BADQVEL): "velocity",
+             int(mujoco.mjtWarning.mjWARN_BADQACC): "acceleration"}  # fmt: skip
 # MuJoCo's framequat is (w, x, y, z); the build sends (x, y, z, w).
 _LINK_OBS_ORDER = np.array(
     [0, 1, 2, 4, 5, 6, 3, 7, 8, 9, 10, 11, 12, 13, 14, 15, 17, 18, 19, 16, *range(20, 26)]
@@ -60,6 +64,10 @@ _REWARD_TABLE = np.cumsum(
     np.array([0.0] + [REWARD_PER_PHYSICS_STEP] * DECISION_PERIOD, dtype=np.float32),
     dtype=np.float32,
 )
+
+
+class SimulationUnstable(EnvironmentFault):
+    """The stand-in's physics blew up: a bug, not a crash that a replay would mend."""
 
 
 class StandinReacher:
@@ -198,12 +206,9 @@ class StandinReacher:
         inside = np.einsum("kni,kni->kn", offset, offset) < self._hit_radius_sq
         reward = _REWARD_TABLE[inside.sum(axis=0)]
 
-        if data.warning[_BAD_ACCELERATION].number:  # MuJoCo would reset and carry on silently
+        if any(data.warning[w].number for w in _UNSTABLE):  # MuJoCo has reset the simulation
             self._episode_over = True
-            raise RuntimeError(
-                "the MuJoCo simulation became unstable (NaN or huge accelerations); "
-                "this is a bug in the stand-in, please report it with the seed and actions"
-            )
+            raise SimulationUnstable(self._unstable_message())
         self._decision += 1
         self._episode_over = self._decision >= MAX_DECISIONS
         n = self.num_arms
@@ -212,6 +217,19 @@ class StandinReacher:
             reward=reward,
             terminated=np.zeros(n, dtype=bool),  # Reacher never terminates
             truncated=np.ones(n, dtype=bool) if self._episode_over else np.zeros(n, dtype=bool),
+        )
+
+    def _unstable_message(self) -> str:
+        """What blew up, from MuJoCo's warning: which arm, and in what."""
+        w = next(w for w in _UNSTABLE if self.data.warning[w].number)
+        dof = int(self.data.warning[w].lastinfo)
+        arm = min(dof // (self.model.nv // self.num_arms), self.num_arms - 1)
+        return (
+            f"the stand-in's MuJoCo simulation became unstable at decision {self._decision + 1} "
+            f"of its episode: NaN, Inf or a huge value in the {_UNSTABLE[w]} of arm "
+            f"{self.agent_ids[arm]!r} (degree of freedom {dof}). Replaying the episode would "
+            "meet the same physics: this is a bug in the stand-in, or environment parameters "
+            "outside its range; please report it with the run's config.yaml"
         )
 
     def close(self) -> None:
