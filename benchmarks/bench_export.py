@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from reacher_agent import cpu_paths
+from reacher_agent.training import cpu_paths
 
 cpu_paths.choose("machine")  # this program's code paths, before torch loads
 
@@ -25,7 +25,7 @@ import torch  # noqa: E402
 
 from reacher_agent.config import DDPGConfig  # noqa: E402
 from reacher_agent.ddpg import Learner  # noqa: E402
-from reacher_agent.onnx_model import OnnxPolicy, export_policy  # noqa: E402
+from reacher_agent.deploy.onnx_model import OnnxPolicy, export_policy  # noqa: E402
 from unity_env.spec import OBS_SCALE  # noqa: E402
 from unity_env.standin import StandinReacher  # noqa: E402
 

@@ -9,7 +9,7 @@ when solved) and ``profiling.variant`` / ``profiling.every_episodes`` set. Vanil
 profiling, so one set of them serves both schedules (a shorter budget reads their first
 episodes). With ``--jobs 2`` two runs share the machine, one torch thread each; overheads are
 read from each run's own timings (evaluation time against training time), so they stay side by
-side. The table is :mod:`reacher_agent.study`'s (``reacher-sweep summarize`` prints the same
+side. The table is :mod:`reacher_agent.sweeps.study`'s (``reacher-sweep summarize`` prints the same
 for a sweep); ``reacher-sweep`` is the tool for new studies.
 """
 
@@ -21,8 +21,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from reacher_agent.study import load_run, summarize_groups
-from reacher_agent.study_report import format_table, plot
+from reacher_agent.sweeps.report import format_table, plot
+from reacher_agent.sweeps.study import load_run, summarize_groups
 
 VARIANTS = ("vanilla", "lookback", "mixup", "three_points")
 

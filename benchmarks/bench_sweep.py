@@ -22,8 +22,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from reacher_agent.sweep import trial_command
-from reacher_agent.sweep_file import load_sweep
+from reacher_agent.sweeps.scheduler import trial_command
+from reacher_agent.sweeps.spec import load_sweep
 
 BIN = Path(sys.executable).parent
 SETTINGS = {

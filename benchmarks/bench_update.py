@@ -6,8 +6,8 @@ on 1 and 2 torch threads (issue 23).
     python benchmarks/bench_update.py --reproducibility every_cpu --threads 1
 
 The code paths are ``train.reproducibility``'s (``machine``, each CPU's fastest, by default;
-``reacher_agent.cpu_paths``), chosen before torch loads; under ``machine`` an ``MKL_CBWR`` or
-``ATEN_CPU_CAPABILITY`` set in the environment is kept.
+``reacher_agent.training.cpu_paths``), chosen before torch loads; under ``machine`` an
+``MKL_CBWR`` or ``ATEN_CPU_CAPABILITY`` set in the environment is kept.
 
 Three figures per thread count, each the median over ``--blocks`` interleaved blocks of
 ``--steps`` calls (so that drift on a shared machine cancels):
@@ -39,7 +39,7 @@ import statistics
 import sys
 import time
 
-from reacher_agent import cpu_paths
+from reacher_agent.training import cpu_paths
 
 if __name__ == "__main__":  # the program chooses the code paths, before torch loads
     cpu_paths.choose(sys.argv[sys.argv.index("--reproducibility") + 1]

@@ -8,8 +8,8 @@ seed with three_points' final policy (issue 17).
 
 A run with ``checkpoint.keep_models`` keeps every checkpoint's model itself, and
 ``reacher-select`` is this selection as a feature; this script applies the same functions
-(reacher_agent.selection) to a study's trials. The study's trials ran without keep_models, and a
-run keeps only its last 3 checkpoints (their replay makes each about 280 MB), so for them:
+(reacher_agent.deploy.selection) to a study's trials. The study's trials ran without keep_models,
+and a run keeps only its last 3 checkpoints (their replay makes each about 280 MB), so for them:
 
     # beside the sweep, while it runs: keep every checkpoint's Reacher.onnx (530 KiB) and the
     # trial's config.yaml under SNAPSHOTS/<trial>/, laid out as keep_models keeps them
@@ -43,7 +43,7 @@ import sys
 import time
 from pathlib import Path
 
-from reacher_agent import cpu_paths
+from reacher_agent.training import cpu_paths
 
 cpu_paths.choose("machine")  # this program's code paths, before torch loads
 
@@ -51,10 +51,10 @@ import torch  # noqa: E402
 
 from reacher_agent.cli import EVAL_SEED  # noqa: E402
 from reacher_agent.config import build_config, read_yaml  # noqa: E402
-from reacher_agent.paths import RunPaths  # noqa: E402
-from reacher_agent.selection import saved_models, select  # noqa: E402
-from reacher_agent.study import paired  # noqa: E402
-from reacher_agent.trained import evaluate_models  # noqa: E402
+from reacher_agent.deploy.policies import evaluate_models  # noqa: E402
+from reacher_agent.deploy.selection import saved_models, select  # noqa: E402
+from reacher_agent.sweeps.study import paired  # noqa: E402
+from reacher_agent.training.folder import RunPaths  # noqa: E402
 
 MODEL = "Reacher.onnx"
 FINAL_SEED = EVAL_SEED  # reacher-eval's default, which the sweep's final_eval uses

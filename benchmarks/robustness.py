@@ -20,18 +20,18 @@ import argparse
 import json
 from pathlib import Path
 
-from reacher_agent import cpu_paths
+from reacher_agent.training import cpu_paths
 
 cpu_paths.choose("machine")  # this program's code paths, before torch loads
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from reacher_agent.checkpoint import find_checkpoint  # noqa: E402
 from reacher_agent.cli import EVAL_SEED  # noqa: E402
 from reacher_agent.config import apply_overrides, build_config, read_yaml  # noqa: E402
-from reacher_agent.paths import RunPaths, list_checkpoints  # noqa: E402
-from reacher_agent.trained import evaluate_checkpoint  # noqa: E402
+from reacher_agent.deploy.policies import evaluate_checkpoint  # noqa: E402
+from reacher_agent.training.checkpoint import find_checkpoint  # noqa: E402
+from reacher_agent.training.folder import RunPaths, list_checkpoints  # noqa: E402
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 3.0, 4.0)
 

@@ -4,7 +4,7 @@ imports ``unity_env`` first, so that mlagents-envs' protobuf modules are rebuilt
 installed protobuf (unity_env.mlagents_protobuf) whatever a test imports first. The header
 names the CPU and its paths, so that a failure report says where it came from."""
 
-from reacher_agent import cpu_paths
+from reacher_agent.training import cpu_paths
 
 cpu_paths.choose("machine")
 
@@ -22,8 +22,9 @@ def pytest_report_header(config):
 # The longest test files first: the workers take files in this order (pytest-xdist, one file
 # per worker at a time), and a long file started last keeps one worker busy after the other
 # has finished. Measured on 2 cores (BENCHMARKS.md, the test suite); the rest keep their order.
-LONGEST_FIRST = ["test_cli.py", "test_sweep.py", "test_rerun.py", "test_pipeline.py",
-                 "test_selection.py", "test_onnx_model.py", "test_resume.py", "test_conditions.py",
+LONGEST_FIRST = ["test_sweep.py", "test_resume.py", "test_faults.py", "test_pipeline.py",
+                 "test_rerun.py", "test_stops.py", "test_reproducibility.py", "test_selection.py",
+                 "test_onnx_model.py", "test_conditions.py", "test_cli.py", "test_final_round.py",
                  "test_initialize_from.py", "test_unity.py", "test_multi.py"]  # fmt: skip
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from reacher_agent import checkpoint as ckpt
 from reacher_agent.ddpg.replay import ReplayBuffer
+from reacher_agent.training import checkpoint as ckpt
 
 
 def state(episode):

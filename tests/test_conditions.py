@@ -3,12 +3,12 @@ criteria), their state across a resume, and the values reaching the stand-in and
 
 import numpy as np
 import pytest
+from helpers import curve, records, train
 from ports import free_port
-from test_cli import curve, records, train
 
-from reacher_agent.conditions import EnvConditions, draw
 from reacher_agent.config import build_config
-from reacher_agent.run import RunError
+from reacher_agent.training.conditions import EnvConditions, draw
+from reacher_agent.training.folder import RunError
 from unity_env.standin_build import install
 
 BEHAVIOR = "Reacher?team=0"

@@ -5,7 +5,7 @@ import json
 import subprocess
 
 import pytest
-from test_cli import BIN, train
+from helpers import BIN, train
 
 from reacher_agent.cli.evaluate import parameter_grid
 

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers import BIN, FAST, SINKS_OFF, records
 from ports import free_port
-from test_cli import BIN, FAST, SINKS_OFF, records
 
-from reacher_agent.checkpoint import list_checkpoints, load_checkpoint
+from reacher_agent.training.checkpoint import list_checkpoints, load_checkpoint
 
 # a 4-arm build; the fault comes at decision 300 of the first episode of a faulty launch
 AT = 300

@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from test_cli import BIN, FAST, SINKS_OFF, records, train
+from helpers import BIN, FAST, SINKS_OFF, records, train
 from test_onnx_model import cloned_actor
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner
-from reacher_agent.final_round import FINAL_SEED, FinalRound
-from reacher_agent.onnx_model import export_policy
-from reacher_agent.paths import RunPaths
+from reacher_agent.deploy.final_round import FINAL_SEED, FinalRound
+from reacher_agent.deploy.onnx_model import export_policy
+from reacher_agent.training.folder import RunPaths
 from unity_env import make_env
 from unity_env.spec import OBS_SCALE
 

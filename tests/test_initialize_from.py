@@ -1,9 +1,9 @@
 """--initialize-from: a new run whose networks start from another run's last checkpoint."""
 
 import torch
-from test_cli import records, train
+from helpers import records, train
 
-from reacher_agent.checkpoint import load_checkpoint
+from reacher_agent.training.checkpoint import load_checkpoint
 
 NETWORKS = ("normalizer", "actor", "critics", "target_actor", "target_critics")
 NO_UPDATES = ["--set", "ddpg.learning_starts=1000000"]  # an episode that learns nothing

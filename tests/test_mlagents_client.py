@@ -82,7 +82,7 @@ def fresh_interpreter(code: str) -> subprocess.CompletedProcess:
 
 
 def test_a_plain_script_imports_mlagents_envs_without_importing_unity_env_first():
-    # what a user's own script does; site-packages/reacher_agent_mlagents_envs.pth makes it work
+    # what a user's own script does; the .pth of mlagents-envs-hook/ makes it work
     result = fresh_interpreter(
         "from mlagents_envs.environment import UnityEnvironment\n"
         "from mlagents_envs.communicator_objects import unity_message_pb2 as m\n"

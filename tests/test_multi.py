@@ -3,11 +3,10 @@ seed and process, a crashed one restarted alone, through reacher-train --num-env
 
 import socket
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import BIN
 from ports import free_port
 
 from reacher_agent.metrics.jsonl import read_records
@@ -15,8 +14,6 @@ from unity_env.arms import ArmStep, EnvironmentCrashed
 from unity_env.multi import InProcess, InSubprocess, MultiArmsEnv, env_seed
 from unity_env.standin import StandinReacher
 from unity_env.standin_build import install
-
-BIN = Path(sys.executable).parent
 
 
 def test_the_arms_of_all_environments_in_one_batch_env_0_as_if_alone():

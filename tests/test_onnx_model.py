@@ -3,7 +3,6 @@ actions against the torch actor's, and reacher-export / reacher-eval of an .onnx
 
 import os
 import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -12,11 +11,12 @@ import onnx
 import onnxruntime
 import pytest
 import torch
+from helpers import BIN
 from onnx import external_data_helper
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner
-from reacher_agent.onnx_model import (
+from reacher_agent.deploy.onnx_model import (
     OUTPUTS,
     ExportError,
     OnnxPolicy,
@@ -24,12 +24,10 @@ from reacher_agent.onnx_model import (
     export_policy,
     learner_from_state,
 )
-from reacher_agent.paths import model_file_name
+from reacher_agent.training.folder import model_file_name
 from unity_env.scripted import ReachController
 from unity_env.spec import OBS_SCALE
 from unity_env.standin import StandinReacher
-
-BIN = Path(sys.executable).parent
 
 
 def trained_like_learner(mode="fixed", seed=0, actor_hidden=(64, 32)):

@@ -6,8 +6,8 @@ import signal
 import subprocess
 import time
 
+from helpers import BIN, FAST, curve, records, train
 from ports import free_port
-from test_cli import BIN, FAST, curve, records, train
 from test_unity import dying_build
 
 PIPELINED = ["--set", "train.pipeline=true"]

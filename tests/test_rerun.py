@@ -4,21 +4,19 @@ shows it."""
 import os
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import psutil
 import pytest
 import rerun.chunk as rc
 from browser import Browser, chromium_path, count_color, save_png
+from helpers import BIN
 from ports import free_port, is_free
 
-from reacher_agent.checkpoint import load_checkpoint
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.metrics.rerun_sink import RerunSink
+from reacher_agent.training.checkpoint import load_checkpoint
 
-BIN = Path(sys.executable).parent
 FAST = [
     "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
     "--set", "ddpg.buffer_size=30000", "--set", "ddpg.update_every=50",

@@ -1,17 +1,17 @@
-"""--resume and --resume auto: the run folder's cases (reacher_agent.run.prepare_run), and the one
-command a restarting container runs, killed at random moments."""
+"""--resume and --resume auto: the run folder's cases (reacher_agent.training.folder.prepare_run),
+and the one command a restarting container runs, killed at random moments."""
 
 import random
+import shutil
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
-from test_cli import BIN, FAST, curve, records, train
+from helpers import BIN, DATA, FAST, curve, records, records_exist, train
 
-from reacher_agent.paths import RunPaths
-from reacher_agent.run import RunError, prepare_run
+from reacher_agent.training.folder import RunError, RunPaths, prepare_run
 
 
 def prepared(tmp_path, resume, force=False):
@@ -65,7 +65,7 @@ def test_auto_still_refuses_a_folder_held_by_a_live_process(tmp_path):
     held = prepare_run(tmp_path, "r", "auto", False)
     try:
         code = (
-            "import sys\nfrom reacher_agent.run import prepare_run\n"
+            "import sys\nfrom reacher_agent.training.folder import prepare_run\n"
             f"prepare_run({str(tmp_path)!r}, 'r', 'auto', False)\n"
         )
         other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -156,3 +156,102 @@ def test_train_resume_auto_in_the_config_file_is_the_flag(tmp_path):
     assert refused.returncode == 2 and "--resume" in refused.stderr
     bad = train(tmp_path, *command, "--set", "train.resume=sometimes", check=False)
     assert bad.returncode == 2 and "train.resume: must be true, false or auto" in bad.stderr
+
+
+def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
+    # with profiling every episode, so the profiler's state is carried over too
+    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1",
+              "--set", "profiling.every_episodes=1"]  # fmt: skip
+    train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "2", *common)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "4", "--resume", *common)
+    assert curve(tmp_path / "stopped") == curve(tmp_path / "straight")
+    assert len(records(tmp_path / "straight")) == 4
+
+    def decisions(run):
+        keep = ("round", "lambda", "scores", "ballots", "winner")
+        return [{k: r[k] for k in keep} for r in records(tmp_path / run, "profiling")]
+
+    assert decisions("stopped") == decisions("straight") and len(decisions("straight")) == 4
+
+
+def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):
+    common = ["--seed", "8", "--set", "checkpoint.every_episodes=2"]
+    train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
+    cmd = [
+        str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
+        "--episodes", "4", *FAST, *common,
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    checkpoint = tmp_path / "killed" / "checkpoints" / "episode-000002"
+    deadline = time.time() + 240
+    while not checkpoint.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(records(tmp_path / "killed")) <= 3  # killed before the end
+    train(tmp_path, "--run-id", "killed", "--episodes", "4", "--resume", *common)
+    assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_over_on_resume(tmp_path):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "early",
+           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=100"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while time.time() < deadline and not records_exist(tmp_path / "early"):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    again = train(tmp_path, "--run-id", "early", "--episodes", "1", check=False)
+    assert again.returncode == 2
+    assert "no checkpoint yet: use --resume to start it over" in again.stderr
+    result = train(tmp_path, "--run-id", "early", "--episodes", "1", "--resume")
+    assert "starting it over, as nothing it learned was saved" in result.stderr
+    notes = records(tmp_path / "early", "note")
+    assert "starting it over" in notes[0]["message"]
+    assert [r["episode"] for r in records(tmp_path / "early")] == [1]
+
+
+def test_corrupt_checkpoint_on_resume_says_what_to_do(tmp_path):
+    train(tmp_path, "--run-id", "bad", "--episodes", "1")
+    state = tmp_path / "bad" / "checkpoints" / "episode-000001" / "state.pt"
+    state.write_bytes(b"garbage")
+    result = train(tmp_path, "--run-id", "bad", "--resume", "--episodes", "2", check=False)
+    assert result.returncode == 1
+    assert "corrupt" in result.stderr and "--force" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_a_run_checkpointed_by_an_earlier_version_resumes(tmp_path):
+    shutil.copytree(DATA / "v1-run", tmp_path / "v1")
+    result = train(tmp_path, "--run-id", "v1", "--resume", "--episodes", "3")
+    assert "resumed from" in result.stderr
+    assert [r["episode"] for r in records(tmp_path / "v1")] == [1, 2, 3]
+    assert [r["round"] for r in records(tmp_path / "v1", "profiling")] == [1, 2, 3]
+    assert "score_trailing_mean" in records(tmp_path / "v1")[0]  # old names read as today's
+
+
+def test_a_run_folder_is_held_by_one_process_for_its_whole_life(tmp_path):
+    cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "same",
+           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=3"]  # fmt: skip
+    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        checkpoint = tmp_path / "same" / "checkpoints" / "episode-000003"
+        deadline = time.time() + 240
+        while not checkpoint.exists() and time.time() < deadline:
+            time.sleep(0.05)
+        for extra in ([], ["--resume"], ["--force"]):
+            second = train(tmp_path, "--run-id", "same", "--episodes", "50", *extra, check=False)
+            assert second.returncode == 2, second.stderr
+            assert f"{tmp_path / 'same'} is in use by process {first.pid}" in second.stderr
+        # reading it is fine
+        evaluation = subprocess.run([str(BIN / "reacher-eval"), str(tmp_path / "same")],
+                                    capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert evaluation.returncode == 0, evaluation.stderr
+    finally:
+        first.send_signal(signal.SIGKILL)
+        first.wait()
+    # kill -9 leaves no stale lock
+    resumed = train(tmp_path, "--run-id", "same", "--resume", "--episodes", "2")
+    assert "resumed from" in resumed.stderr

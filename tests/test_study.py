@@ -3,13 +3,13 @@ decisions and the paired comparison."""
 
 import json
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import BIN
 
-from reacher_agent.study import (
+from reacher_agent.sweeps.report import format_seeds, format_table
+from reacher_agent.sweeps.study import (
     after_reaching,
     first_reaching,
     paired,
@@ -20,9 +20,6 @@ from reacher_agent.study import (
     trailing_mean,
     unfinished_trials,
 )
-from reacher_agent.study_report import format_seeds, format_table
-
-BIN = Path(sys.executable).parent
 
 
 def test_trailing_and_solved_follow_the_definitions():

@@ -2,13 +2,12 @@
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import BIN
 
 ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
 
 
 def run(tool: str, *args: str) -> subprocess.CompletedProcess:
@@ -46,3 +45,9 @@ def test_no_module_of_the_packages_is_over_400_lines():
     }
     assert len(sizes) > 40
     assert {name: n for name, n in sizes.items() if n > 400} == {}
+
+
+def test_the_package_shows_its_families_not_a_heap_of_modules():
+    # the families are subpackages (training, deploy, sweeps, ...): at most 8 modules beside them
+    top = sorted(p.name for p in (ROOT / "reacher_agent").glob("*.py") if p.name != "__init__.py")
+    assert len(top) <= 8, top

@@ -7,20 +7,19 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from helpers import BIN
 from ports import free_port
 
 from reacher_agent.config import ConfigError
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.sweep import _progress_line
-from reacher_agent.sweep_file import load_sweep
+from reacher_agent.sweeps.scheduler import _progress_line
+from reacher_agent.sweeps.spec import load_sweep
 
-BIN = Path(sys.executable).parent
 TINY = {
     "ddpg.actor_hidden": [32], "ddpg.critic_hidden": [32], "ddpg.buffer_size": 30000,
     "ddpg.learning_starts": 200, "ddpg.update_every": 25, "env.num_arms": 4,

@@ -5,8 +5,8 @@ import json
 
 import numpy as np
 import pytest
+from helpers import records, train
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-from test_cli import records, train
 
 from reacher_agent.metrics.tensorboard_sink import TensorBoardSink
 

@@ -9,8 +9,8 @@ import time
 import pytest
 import torch
 
-from reacher_agent import cpu_paths, threads
-from reacher_agent.threads import ThreadGovernor, busy_seconds, usable_cpus
+from reacher_agent.training import cpu_paths, threads
+from reacher_agent.training.threads import ThreadGovernor, busy_seconds, usable_cpus
 
 
 @pytest.fixture(autouse=True)

@@ -11,12 +11,12 @@ import torch
 from reacher_agent.config import DDPGConfig
 from reacher_agent.consensus import MixLambda, RewardProfiler
 from reacher_agent.ddpg import ExplorationPolicy, Learner, NoiseSchedule, OUNoise, ReplayBuffer
-from reacher_agent.evaluation import CandidateRollouts
-from reacher_agent.loop import StoreAndLearn, UpdateSchedule
 from reacher_agent.metrics import Sinks
 from reacher_agent.metrics.jsonl import JsonlSink
-from reacher_agent.trainer import Trainer
-from reacher_agent.trainer_faces import TrainSettings
+from reacher_agent.training.episode import StoreAndLearn, UpdateSchedule
+from reacher_agent.training.protocols import TrainSettings
+from reacher_agent.training.rollouts import CandidateRollouts
+from reacher_agent.training.trainer import Trainer
 from unity_env.arms import ArmStep, EnvironmentCrashed, EnvironmentFault
 
 ARMS, OBS, ACT, LENGTH = 4, 3, 2, 10

@@ -8,10 +8,10 @@ import socket
 import subprocess
 import sys
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import BIN
 from ports import free_port
 
 from unity_env import make_env
@@ -19,8 +19,6 @@ from unity_env.spec import MAX_DECISIONS
 from unity_env.standin import StandinReacher
 from unity_env.standin_build import install
 from unity_env.unity import BuildCrashed, UnityBuildError, UnityReacher
-
-BIN = Path(sys.executable).parent
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
-"""Reacher environments: the MuJoCo stand-in and (later) Unity builds, with the same faces.
+"""Reacher environments: the MuJoCo stand-in and Unity builds (through mlagents-envs), with the
+same interfaces.
 
 ``make_env`` returns a PettingZoo ``ParallelEnv``; its ``arms`` attribute is the batched array
-face (:class:`unity_env.arms.ArmsEnv`) that learners use in their hot loop.
+interface (:class:`unity_env.arms.ArmsEnv`) that learners use in their hot loop.
 
     >>> env = make_env("standin", num_arms=20, goal_speed=2.0)
     >>> obs, infos = env.reset(seed=0)          # dict: agent name -> 33 floats

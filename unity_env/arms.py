@@ -1,6 +1,6 @@
-"""The batched array face that learners use: every arm in one array, in a fixed order.
+"""The batched array interface that learners use: every arm in one array, in a fixed order.
 
-Both the MuJoCo stand-in and the Unity adapter implement :class:`ArmsEnv`; the PettingZoo face
+Both the MuJoCo stand-in and the Unity adapter implement :class:`ArmsEnv`; the PettingZoo interface
 (:class:`unity_env.parallel.ArmsParallelEnv`) is a thin layer of dicts over it. A learner's hot
 loop looks like this::
 

@@ -1,4 +1,4 @@
-"""The PettingZoo ``ParallelEnv`` face over any :class:`ArmsEnv`.
+"""The PettingZoo ``ParallelEnv`` interface over any :class:`ArmsEnv`.
 
 Agents are named as ML-Agents' own PettingZoo wrapper names them (``Reacher?team=0?agent_id=3``).
 This layer only converts between per-agent dicts and the arrays of the environment beneath,
@@ -21,7 +21,7 @@ class ArmsParallelEnv(ParallelEnv):
     """PettingZoo parallel environment, one agent per arm.
 
     Args:
-        arms: the environment beneath, with the batched array face.
+        arms: the environment beneath, with the batched array interface.
         name: the ``metadata["name"]`` PettingZoo tools show.
     """
 

@@ -1,5 +1,5 @@
 """Unity builds through ``mlagents_envs.UnityEnvironment`` (its low-level API), behind the same
-batched face (:class:`unity_env.arms.ArmsEnv`) and PettingZoo face as the stand-in.
+batched interface (:class:`unity_env.arms.ArmsEnv`) and PettingZoo interface as the stand-in.
 
 The build's behavior spec decides the arm count and the observation and action sizes. Arms are
 kept in the order of their agent ids. An arm that ends and restarts in one message (Unity does

@@ -22,7 +22,6 @@ from reacher_agent.cli import (
     run_entry,
     set_up_process,
 )
-from reacher_agent.config import apply_overrides, build_config, read_yaml
 
 
 def eval_parser() -> argparse.ArgumentParser:
@@ -73,93 +72,25 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     if args.episodes < 1:
         return fail("--episodes must be at least 1", EXIT_USAGE)
     args.env_params, points = parameter_grid(args.env_params)
-    from reacher_agent import stopping
+    from reacher_agent.training import stopping
 
     stop = stopping.install()
     set_up_process(reproducibility_of(args.target))
-    from reacher_agent.checkpoint import find_checkpoint
-    from reacher_agent.paths import NoSuchTarget, RunPaths
-    from reacher_agent.trained import evaluate_checkpoint, evaluate_model
+    from reacher_agent.deploy import robustness
 
-    rows = []
     try:
         flags = [f"ddpg.device={args.device}"] if args.device else []
-        env_set = env_set_overrides(args, "reacher-eval")
-        overrides = [*env_set, *env_overrides(args), *flags]
-        if args.target.suffix == ".onnx":
-            if not args.target.is_file():
-                raise NoSuchTarget(f"{args.target} does not exist")
-            run = RunPaths.holding(args.target)
-            base = read_yaml(run.config) if run is not None else {}
-            what = f"model {args.target}"
-
-            def scores_at(config):
-                return evaluate_model(config, args.target, args.episodes, args.seed)
-        else:
-            checkpoint, run = find_checkpoint(args.target)
-            base = read_yaml(run.config)
-            what = f"checkpoint {checkpoint}"
-
-            def scores_at(config):
-                return evaluate_checkpoint(config, checkpoint, args.episodes, args.seed)
-
-        configs = [  # every row's configuration checked before the first episode
-            build_config(apply_overrides(base, [*overrides, *(f"env.params.{k}={v}"
-                                                              for k, v in point.items())]))
-            for point in points or [{}]
-        ]  # fmt: skip
-        for point, config in zip(points or [{}], configs, strict=True):
-            rows.append((point, config, scores_at(config)))
+        overrides = [*env_set_overrides(args, "reacher-eval"), *env_overrides(args), *flags]
+        what, rows = robustness.score(args.target, overrides, points, args.episodes, args.seed)
     except KeyboardInterrupt:
         print(f"{stop.name}: evaluation stopped", file=sys.stderr)
         return stop.exit_code
     except Exception as error:
         return report(error, "reacher-eval")
-    print(what)
-    if points:
-        print(robustness_table(rows, args.episodes, args.seed))
-    else:
-        scores = rows[0][2]
-        for episode, per_arm in enumerate(scores, start=1):
-            arms = " ".join(f"{s:.2f}" for s in per_arm)
-            print(f"episode {episode}: mean {per_arm.mean():.2f}  per arm: {arms}")
-        print(f"mean over {len(scores)} episodes and {scores.shape[1]} arms: {scores.mean():.2f}")
+    print(robustness.format_report(what, rows, args.episodes, args.seed))
     if args.json is not None:
-        write_json(args.json, what, rows, args.episodes, args.seed)
+        robustness.write_json(args.json, what, rows, args.episodes, args.seed)
     return EXIT_OK
-
-
-def robustness_table(rows, episodes: int, seed: int) -> str:
-    """One row per combination of environment parameters: mean and std over the arms and
-    episodes (the same episodes, seed and goals, for every row)."""
-    keys = list(rows[0][0])
-    arms = rows[0][2].shape[1]
-    lines = [f"{episodes} episodes x {arms} arms per row (seed {seed}): mean and std over them",
-             "  ".join(f"{k:>12}" for k in [*keys, "mean", "std"])]  # fmt: skip
-    for point, _, scores in rows:
-        cells = [*(point[k] for k in keys), f"{scores.mean():.2f}", f"{scores.std():.2f}"]
-        lines.append("  ".join(f"{c:>12}" for c in cells))
-    return "\n".join(lines)
-
-
-def write_json(path: Path, what: str, rows, episodes: int, seed: int) -> None:
-    import json
-
-    out = {
-        "evaluated": what,
-        "episodes": episodes,
-        "seed": seed,
-        "rows": [
-            {
-                "env_params": config.env.fixed_params,
-                "mean": float(scores.mean()),
-                "std": float(scores.std()),
-                "episode_means": [float(m) for m in scores.mean(axis=1)],
-            }
-            for _, config, scores in rows
-        ],
-    }
-    path.write_text(json.dumps(out, indent=1) + "\n")
 
 
 def entry() -> None:

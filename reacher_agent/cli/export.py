@@ -35,9 +35,9 @@ def export_parser() -> argparse.ArgumentParser:
 def export_main(argv: Sequence[str] | None = None) -> int:
     args = export_parser().parse_args(argv)
     set_up_process()  # writes the weights: no figure depends on the code paths
-    from reacher_agent.checkpoint import STATE_FILE, find_checkpoint
-    from reacher_agent.onnx_model import check_model
-    from reacher_agent.trained import export_checkpoint
+    from reacher_agent.deploy.onnx_model import check_model
+    from reacher_agent.deploy.policies import export_checkpoint
+    from reacher_agent.training.checkpoint import STATE_FILE, find_checkpoint
 
     try:
         checkpoint, run = find_checkpoint(args.target)

@@ -23,7 +23,7 @@ from reacher_agent.config import ConfigError, apply_overrides, build_config, rea
 
 
 def select_parser() -> argparse.ArgumentParser:
-    from reacher_agent.selection import SELECT_EPISODES, SELECT_SEED  # no heavy imports
+    from reacher_agent.deploy.selection import SELECT_EPISODES, SELECT_SEED  # no heavy imports
 
     parser = argparse.ArgumentParser(
         prog="reacher-select",
@@ -58,14 +58,13 @@ def select_parser() -> argparse.ArgumentParser:
 
 def select_main(argv: Sequence[str] | None = None) -> int:
     args = select_parser().parse_args(argv)
-    from reacher_agent import stopping
+    from reacher_agent.training import stopping
 
     stop = stopping.install()
     set_up_process(reproducibility_of(args.run))
-    from reacher_agent import selection
-    from reacher_agent.paths import RunPaths
-    from reacher_agent.run import held_by
-    from reacher_agent.trained import evaluate_models
+    from reacher_agent.deploy import selection
+    from reacher_agent.deploy.policies import evaluate_models
+    from reacher_agent.training.folder import RunPaths, held_by
 
     run = RunPaths(args.run)
     try:

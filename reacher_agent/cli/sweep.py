@@ -69,8 +69,8 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["summarize"]:
         return summarize_main(argv[1:])
     args = sweep_parser().parse_args(argv)
-    from reacher_agent import stopping
-    from reacher_agent.sweep import run_sweep
+    from reacher_agent.sweeps.scheduler import run_sweep
+    from reacher_agent.training import stopping
 
     stop = stopping.install()  # the running trials save a checkpoint and stop
     try:
@@ -88,8 +88,8 @@ def summarize_main(argv: Sequence[str]) -> int:
             return fail(f"{folder} is not a folder", EXIT_USAGE)
     import json
 
-    from reacher_agent.study import summarize, unfinished_trials
-    from reacher_agent.study_report import format_rounds, format_seeds, format_table, plot
+    from reacher_agent.sweeps.report import format_rounds, format_seeds, format_table, plot
+    from reacher_agent.sweeps.study import summarize, unfinished_trials
 
     try:
         table = summarize(args.results, args.episodes, args.against)

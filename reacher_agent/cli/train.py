@@ -122,7 +122,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
         )
     saved = None
     if args.resume:
-        from reacher_agent.paths import RunPaths, list_checkpoints
+        from reacher_agent.training.folder import RunPaths, list_checkpoints
 
         run = RunPaths.of(args.results_dir, args.run_id)
         continues = bool(list_checkpoints(run.checkpoints))
@@ -140,7 +140,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
 
 def train_main(argv: Sequence[str] | None = None) -> int:
     args = train_parser().parse_args(argv)
-    from reacher_agent import stopping
+    from reacher_agent.training import stopping
 
     stop = stopping.install()  # SIGTERM and SIGHUP do what Ctrl-C does
     try:
@@ -150,8 +150,8 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         return fail(str(error), EXIT_USAGE)
     set_up_process(config.train.reproducibility)
     # torch loads here, not for --help or a configuration error
-    from reacher_agent.run import RunError, prepare_run
-    from reacher_agent.train import train
+    from reacher_agent.training.folder import RunError, prepare_run
+    from reacher_agent.training.wiring import train
 
     try:
         prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
@@ -201,7 +201,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
 
 
 def _last_good(paths) -> str:
-    from reacher_agent.checkpoint import list_checkpoints
+    from reacher_agent.training.checkpoint import list_checkpoints
 
     found = list_checkpoints(paths.checkpoints)
     if not found:

@@ -9,12 +9,13 @@ gradient at its output back through it, layer by layer:
 and through each ReLU (the gradient passes where the layer's output is positive).
 
 Why not ``loss.backward()``: autograd records a graph of every operation in each update and
-walks it back, about a tenth of an update on two threads for these small networks (issue 23,
-BENCHMARKS.md). What is written here is only the walk, not new arithmetic: every product and
-element-wise step is the kernel autograd's own backward formulas call (``addmm``'s, and
-``threshold_backward``, ``tanh_backward``, ``mse_loss_backward``), on tensors of the same
-shapes and layouts, so the gradients are autograd's bit for bit (tests/test_backprop.py
-compares them on random networks, and whole updates of DDPG and TD3).
+walks it back, a bookkeeping cost that matters for networks this small (its share of an update
+and of a learning episode: BENCHMARKS.md, "The update"). What is written here is only the walk,
+not new arithmetic: every product and element-wise step is the kernel autograd's own backward
+formulas call (``addmm``'s, and ``threshold_backward``, ``tanh_backward``,
+``mse_loss_backward``), on tensors of the same shapes and layouts, so the gradients are
+autograd's bit for bit (tests/test_backprop.py compares them on random networks, and whole
+updates of DDPG and TD3).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Metrics sinks. Each has one face, ``write(record)`` with ``record["event"]`` naming what it
+"""Metrics sinks. Each has one interface, ``write(record)`` with ``record["event"]`` naming what it
 is (``episode``, ``solved``, ``checkpoint``, ...), and ``close()``; :class:`Sinks` fans out.
 
 ``frame`` records carry the arms' observations (an array) for visual sinks; the others skip

@@ -181,7 +181,7 @@ class RerunSink:
                             ("learn", [219, 68, 55])):  # fmt: skip
             log(f"throughput/seconds/{part}", rr.SeriesLines(names=part, colors=color), static=True)
 
-    # -- the sink face -----------------------------------------------------------------------
+    # -- the sink interface ------------------------------------------------------------------
 
     def write(self, record: Mapping[str, Any]) -> None:
         event = record.get("event")

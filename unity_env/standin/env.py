@@ -1,4 +1,4 @@
-"""The MuJoCo stand-in for the Reacher build, with the batched array face (:class:`ArmsEnv`).
+"""The MuJoCo stand-in for the Reacher build, with the batched array interface (:class:`ArmsEnv`).
 
 One decision, as the build runs it (ReacherAgent.cs with a DecisionRequester of period 4 that
 takes actions between decisions), repeated for 4 physics steps of 0.02 s:
@@ -71,7 +71,7 @@ class SimulationUnstable(EnvironmentFault):
 
 
 class StandinReacher:
-    """``num_arms`` Reacher arms in one MuJoCo scene, behind the :class:`ArmsEnv` face.
+    """``num_arms`` Reacher arms in one MuJoCo scene, behind the :class:`ArmsEnv` interface.
 
     Args:
         num_arms: number of arms (20 in the build the paper used).

@@ -3,9 +3,9 @@
 Why this exists: mlagents-envs 0.28's generated protobuf modules fail on the protobuf this
 project installs ("Descriptors cannot be created directly") unless ``unity_env`` has put its
 rebuilding import hook in front of them (``unity_env/mlagents_protobuf.py``). A user's script
-that imports ``mlagents_envs`` first would fail. The package's ``.pth`` file (both files are in
-the repository's ``site-packages/`` folder; the wheel and the editable install alike put them
-into site-packages) runs :func:`install` at interpreter start-up. That only puts the tiny
+that imports ``mlagents_envs`` first would fail. The package's ``.pth`` file (both files are
+in the repository's ``mlagents-envs-hook/`` folder; the wheel and the editable install alike
+put them into site-packages) runs :func:`install` at interpreter start-up. That only puts the tiny
 finder below on ``sys.meta_path``: it costs microseconds and imports nothing. The first import
 of ``mlagents_envs`` then imports ``unity_env`` (which installs the real hook) and goes on as
 normal. This file is copied, not linked, by an editable install: reinstall after changing it.

@@ -9,12 +9,12 @@ this process's own CPU time), and sets torch's thread count to the cores left fr
 one, at most torch's default). Runs started side by side settle on sharing the cores.
 
 The thread count does not change results where it adapts: only where MKL's strict mode holds
-(``reacher_agent.cpu_paths``: Intel CPUs with AVX2 and later), under which its matrix products
-give the same bits for any number of threads (and for any batch size, row by row); the other
-operations of an update are elementwise or too small to be split. Elsewhere (AMD CPUs, and
-``train.reproducibility: every_cpu``) :func:`govern_threads` keeps the learner on one thread.
-``tests/test_cli.py`` checks that a run gives the same curve with 1 and 2 threads, or with the
-adaptive count.
+(:mod:`reacher_agent.training.cpu_paths`: Intel CPUs with AVX2 and later), under which its
+matrix products give the same bits for any number of threads (and for any batch size, row by
+row); the other operations of an update are elementwise or too small to be split. Elsewhere
+(AMD CPUs, and ``train.reproducibility: every_cpu``) :func:`govern_threads` keeps the learner on
+one thread. ``tests/test_reproducibility.py`` checks that a run gives the same curve with 1 and
+2 threads, or with the adaptive count.
 
 Why not a library: no Python package adapts OpenMP thread counts to the load of other
 processes; the measurement is a few lines of ``/proc``.
@@ -30,9 +30,9 @@ from typing import Any
 
 import torch
 
-from reacher_agent import cpu_paths
 from reacher_agent.config import Config
-from reacher_agent.run import RunError
+from reacher_agent.training import cpu_paths
+from reacher_agent.training.folder import RunError
 
 PROC_STAT = Path("/proc/stat")
 TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
@@ -137,7 +137,7 @@ def govern_threads(config: Config) -> tuple[ThreadGovernor, dict[str, Any]]:
     The count adapts to the load only where that cannot change the curve: where MKL's strict
     mode makes the products the same bits for any thread count. Elsewhere (AMD CPUs; and
     ``every_cpu`` everywhere) the learner computes on one thread unless
-    ``train.torch_threads`` fixes another count (``reacher_agent.cpu_paths``)."""
+    ``train.torch_threads`` fixes another count (``reacher_agent.training.cpu_paths``)."""
     choice = config.train.reproducibility
     problem = cpu_paths.mismatch(choice)
     if problem is not None:

@@ -1,9 +1,9 @@
 """The training run as a component: episodes, profiling rounds and checkpoints on schedule, the
 solved test, the reports, and carrying on after a crashed environment.
 
-Its collaborators are built elsewhere (``reacher_agent.train`` wires them) and passed in; it
-knows them by their faces only (``reacher_agent.trainer_faces``). Its state is the composition
-of theirs, as a torch module's is::
+Its collaborators are built elsewhere (:mod:`reacher_agent.training.wiring` wires them) and
+passed in; it knows them by their Protocols only (:mod:`reacher_agent.training.protocols`). Its
+state is the composition of theirs, as a torch module's is::
 
     trainer = Trainer(env, learner, policy, learning, profiler, sinks, journal, checkpoints,
                       TrainSettings.from_config(config))
@@ -23,20 +23,20 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from reacher_agent.consensus import RoundResult
-from reacher_agent.loop import EpisodeResult, StoreAndLearn, run_episode
 from reacher_agent.metrics import MetricsSink
-from reacher_agent.run import episode_seed
-from reacher_agent.trainer_faces import (
-    CheckpointsFace,
-    ConditionsFace,
-    FinalFace,
+from reacher_agent.training.episode import EpisodeResult, StoreAndLearn, run_episode
+from reacher_agent.training.protocols import (
+    CheckpointsProtocol,
+    ConditionsProtocol,
     FinalOutcome,
+    FinalRoundProtocol,
     Journal,
-    LearnerFace,
-    PolicyFace,
-    ProfilerFace,
+    LearnerProtocol,
+    PolicyProtocol,
+    ProfilerProtocol,
     TrainSettings,
 )
+from reacher_agent.training.streams import episode_seed
 from unity_env.arms import ArmsEnv, EnvironmentCrashed, EnvironmentFault, RestartBudget
 
 
@@ -82,17 +82,17 @@ class Trainer:
     def __init__(
         self,
         env: ArmsEnv,
-        learner: LearnerFace,
-        policy: PolicyFace,
+        learner: LearnerProtocol,
+        policy: PolicyProtocol,
         learning: StoreAndLearn,
-        profiler: ProfilerFace,
+        profiler: ProfilerProtocol,
         sinks: MetricsSink,
         journal: Journal,
-        checkpoints: CheckpointsFace,
+        checkpoints: CheckpointsProtocol,
         settings: TrainSettings,
         recording_id: str | None = None,
-        conditions: ConditionsFace | None = None,
-        final: FinalFace | None = None,
+        conditions: ConditionsProtocol | None = None,
+        final: FinalRoundProtocol | None = None,
     ) -> None:
         self.env = env
         self.learner = learner
@@ -134,7 +134,7 @@ class Trainer:
             interrupted = True
             # A new checkpoint holds the interrupted episode's transitions too; that episode is
             # not counted, and a resumed run starts the next one.
-            by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.stopping)
+            by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.training.stopping)
             self.checkpoint("interrupted", f"interrupted ({by}): saved {{path}}; continue with "
                             "--resume")  # fmt: skip
         except EnvironmentFault as fault:  # what a restart cannot mend: the same save, then stop

@@ -25,7 +25,8 @@ from pydantic import (
     model_validator,
 )
 
-from reacher_agent.env_params import FORM_TAGS, ParamValue
+from reacher_agent.config.env_params import FORM_TAGS, ParamValue
+from reacher_agent.config.strict import Strict
 from unity_env.spec import EnvParams
 
 PositiveInt = Annotated[int, Field(gt=0)]
@@ -39,7 +40,7 @@ class ConfigError(ValueError):
     """A configuration that cannot be used; the message names the section and the key."""
 
 
-class _Section(BaseModel):
+class _Section(Strict):
     model_config = ConfigDict(extra="forbid", strict=False, validate_assignment=True)
 
 
@@ -73,7 +74,7 @@ class EnvConfig(_Section):
     max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
     goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents
     # the build's environment parameters: a number each, or a sampler or a curriculum in
-    # mlagents-learn's form (reacher_agent.env_params), drawn for each episode
+    # mlagents-learn's form (reacher_agent.config.env_params), drawn for each episode
     params: dict[str, ParamValue] = Field(default_factory=lambda: EnvParams().as_dict())
     unity: UnityConfig = Field(default_factory=UnityConfig)
 
@@ -156,7 +157,7 @@ class TrainConfig(_Section):
     torch_threads: NonNegativeInt = 0
     # machine: each CPU's fastest code paths; the same seed gives the same curve on this
     # machine for any load. every_cpu: the same curve on every x86-64 CPU with AVX2, Intel or
-    # AMD, slower and on one thread (reacher_agent.cpu_paths says which paths and why)
+    # AMD, slower and on one thread (reacher_agent.training.cpu_paths says which paths and why)
     reproducibility: Literal["machine", "every_cpu"] = "machine"
     # step the environment while the learner makes the updates due after the decision before
     # (one update of policy lag; the same seed still gives the same curve). auto: where the
@@ -236,7 +237,7 @@ class ProfilingConfig(_Section):
     old_margin: NonNegativeFloat = 0.0
     # the run's last round, before it deploys Reacher.onnx: the policy it ends with against
     # the last one a round accepted (profiling off: the last checkpoints'), this many episodes
-    # of every arm each (reacher_agent.final_round); 0: Reacher.onnx is the last policy
+    # of every arm each (reacher_agent.deploy.final_round); 0: Reacher.onnx is the last policy
     final_episodes: NonNegativeInt = 2
 
 

@@ -1,5 +1,6 @@
-"""Deterministic rollouts of given parameters: no exploration noise, never any learning (reward
-profiling's rollouts may store their transitions in the replay for later training)."""
+"""Reward profiling's rollouts: the candidates' parameters run deterministically on the run's
+environment, every arm with its assigned candidate; their transitions may go into the replay
+(the paper reuses its check samples for training), nothing learns."""
 
 from __future__ import annotations
 
@@ -10,29 +11,12 @@ import torch
 
 from reacher_agent.consensus import EvaluationPlan, Scored
 from reacher_agent.ddpg import ReplayBuffer
-from reacher_agent.loop import Policy, StoreOnly, run_episode
-from reacher_agent.run import eval_seed
+from reacher_agent.training.episode import StoreOnly, run_episode
+from reacher_agent.training.streams import eval_seed
 from unity_env.arms import ArmsEnv
 
 Params = dict[str, torch.Tensor]
 ActWith = Callable[[Params, np.ndarray], np.ndarray]  # (parameters, obs [n, obs_dim]) -> actions
-
-
-def evaluate(
-    env: ArmsEnv,
-    policy: Policy,
-    episodes: int,
-    seed: int,
-    options: Mapping[str, float] | None = None,
-) -> np.ndarray:
-    """Per-arm returns ``[episodes, n_arms]`` of a deterministic policy (a learner's
-    :class:`~reacher_agent.ddpg.GreedyPolicy`, or an exported model's), episode ``e`` seeded
-    with ``seed + e``; ``options`` sets environment parameters at each reset."""
-    scores = [
-        run_episode(env, policy, seed=seed + episode, options=options).scores.copy()
-        for episode in range(episodes)
-    ]
-    return np.array(scores)
 
 
 class _AssignedPolicy:

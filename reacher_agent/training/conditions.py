@@ -1,5 +1,5 @@
 """The environment's conditions, episode by episode: the values of the ``env.params`` that vary
-(a sampler or a curriculum, :mod:`reacher_agent.env_params`), and the curricula's lessons.
+(a sampler or a curriculum, :mod:`reacher_agent.config.env_params`), and the curricula's lessons.
 
 Draws are pure functions of the run's seed and a position (a training episode, or a profiling
 round), so a resumed run draws what an uninterrupted one would without saving a generator;
@@ -23,14 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from reacher_agent.env_params import (
+from reacher_agent.config.env_params import (
     ConstantSampler,
     Curriculum,
     GaussianSampler,
     MultiRangeUniformSampler,
     UniformSampler,
 )
-from reacher_agent.run import RunError, Stream
+from reacher_agent.training.folder import RunError
+from reacher_agent.training.streams import Stream
 from unity_env.spec import EnvParams
 
 

@@ -23,10 +23,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from reacher_agent.evaluation import evaluate
-from reacher_agent.onnx_model import OnnxPolicy
-from reacher_agent.paths import RunPaths, list_checkpoints
-from reacher_agent.selection import Saved, Selection, deploy, select
+from reacher_agent.deploy.evaluation import evaluate
+from reacher_agent.deploy.onnx_model import OnnxPolicy
+from reacher_agent.deploy.selection import Saved, Selection, deploy, select
+from reacher_agent.training.folder import RunPaths, list_checkpoints
 from unity_env.arms import ArmsEnv
 
 FINAL_SEED = 424242  # the final round's environment seeds: FINAL_SEED + episode

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.loop import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
+from reacher_agent.training.episode import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
 from unity_env.arms import ArmStep, EnvironmentCrashed
 from unity_env.multi import InProcess, MultiArmsEnv
 

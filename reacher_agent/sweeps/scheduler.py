@@ -1,6 +1,6 @@
 """``reacher-sweep``: a grid of ordinary ``reacher-train`` runs, scheduled on Ray.
 
-The sweep file (its format: :mod:`reacher_agent.sweep_file`) names the grid of trials.
+The sweep file (its format: :mod:`reacher_agent.sweeps.spec`) names the grid of trials.
 
 Each trial is a Ray task that runs ``reacher-train`` in a process of its own, on whichever node
 has the resources, and reports its progress to the driver. A trial that is finished (its
@@ -24,9 +24,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.paths import RunPaths, list_checkpoints
-from reacher_agent.run import held_by
-from reacher_agent.sweep_file import SweepSpec, Trial, load_sweep, trial_budget
+from reacher_agent.sweeps.spec import SweepSpec, Trial, load_sweep, trial_budget
+from reacher_agent.training.folder import RunPaths, held_by, list_checkpoints
 
 LOG_FILE = "reacher-train.log"  # the trial's console output, appended attempt by attempt
 EXIT_USAGE = 2  # reacher-train's exit code for a bad configuration: not worth a retry
@@ -130,7 +129,7 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
 
 def _wait_for_the_folder(run: RunPaths, seconds: float = 120.0) -> None:
     """A retried trial can start while its old process still saves its last checkpoint: wait
-    for the run folder's lock (reacher_agent.run.RunLock) to be free."""
+    for the run folder's lock (reacher_agent.training.folder.RunLock) to be free."""
     deadline = time.monotonic() + seconds
     while held_by(run) is not None and time.monotonic() < deadline:
         time.sleep(0.5)
@@ -190,8 +189,8 @@ def run_sweep(
     failed: list[str] = []
     if todo:
         failed = _schedule(spec, todo, results, budgets, address, say, report_every)
-    from reacher_agent.study import summarize
-    from reacher_agent.study_report import format_table
+    from reacher_agent.sweeps.report import format_table
+    from reacher_agent.sweeps.study import summarize
 
     try:
         say(format_table(summarize(results)))

@@ -22,7 +22,7 @@ Against the baseline (vanilla, same other settings, the same seeds): paired diff
 difference the seeds could have detected (two-sided 5%, power 80%, from the paired differences'
 spread).
 
-The table as text, Markdown and a plot: :mod:`reacher_agent.study_report`.
+The table as text, Markdown and a plot: :mod:`reacher_agent.sweeps.report`.
 """
 
 from __future__ import annotations
@@ -36,10 +36,9 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from reacher_agent import cpu_paths
 from reacher_agent.config import Config, build_config, read_yaml
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.paths import RunPaths
+from reacher_agent.training.folder import RunPaths
 
 SEED_KEY = "train.seed"
 VARIANT_KEY = "profiling.variant"
@@ -57,7 +56,7 @@ class RunRecord:
     config: Config
     point: dict[str, Any] = field(default_factory=dict)  # its grid values (a sweep's trial)
     final_eval: float | None = None  # the final policy's deterministic return
-    # the code paths of each start (cpu_paths.paths_key of its host records; none before
+    # the code paths of each start (paths_key of its host records; none before
     # runs recorded them)
     paths: frozenset[tuple[Any, ...]] = frozenset()
 
@@ -92,8 +91,22 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         config=build_config(read_yaml(run.config)),
         point=info.get("point", {}),
         final_eval=info.get("final_eval"),
-        paths=frozenset(cpu_paths.paths_key(r) for r in records if r["event"] == "host"),
+        paths=frozenset(paths_key(r) for r in records if r["event"] == "host"),
     )
+
+
+def paths_key(host: dict[str, Any]) -> tuple[Any, ...]:
+    """What two runs' ``host`` records must share for their curves to differ only by what the
+    runs were asked to do: under ``every_cpu`` the paths; under ``machine`` the paths and the
+    CPU, and where products do not repeat for any thread count, the count."""
+    key = (host.get("reproducibility", "machine"), host.get("mkl_branch"),
+           host.get("torch_cpu_capability"))  # fmt: skip
+    if key[0] == "every_cpu":
+        return key
+    threads = (
+        None if host.get("products_repeat_for_any_thread_count") else host.get("torch_threads")
+    )
+    return (*key, host.get("cpu_model"), threads)
 
 
 def trailing_mean(scores: np.ndarray, window: int = 10) -> np.ndarray:
@@ -188,8 +201,9 @@ def paired(differences: Sequence[float], seed: int = 0) -> dict[str, Any]:
 
 def different_paths(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> list[int]:
     """The seeds whose runs here and in ``base`` computed on different code paths (their
-    ``host`` records), so that their difference includes the CPUs' (``reacher_agent.cpu_paths``;
-    ``train.reproducibility: every_cpu`` pairs runs across machines). Runs that recorded no
+    ``host`` records), so that their difference includes the CPUs'
+    (``reacher_agent.training.cpu_paths``; ``train.reproducibility: every_cpu`` pairs runs
+    across machines). Runs that recorded no
     paths are not counted."""
     by_seed = {r.seed: r for r in base}
     return sorted(r.seed for r in runs if r.seed in by_seed and r.paths and by_seed[r.seed].paths

@@ -141,20 +141,6 @@ def describe(reproducibility: Reproducibility | None = None) -> dict[str, Any]:
     }
 
 
-def paths_key(host: dict[str, Any]) -> tuple[Any, ...]:
-    """What two runs' ``host`` records must share for their curves to differ only by what the
-    runs were asked to do: under ``every_cpu`` the paths; under ``machine`` the paths and the
-    CPU, and where products do not repeat for any thread count, the count."""
-    key = (host.get("reproducibility", "machine"), host.get("mkl_branch"),
-           host.get("torch_cpu_capability"))  # fmt: skip
-    if key[0] == "every_cpu":
-        return key
-    threads = (
-        None if host.get("products_repeat_for_any_thread_count") else host.get("torch_threads")
-    )
-    return (*key, host.get("cpu_model"), threads)
-
-
 def mismatch(reproducibility: Reproducibility) -> str | None:
     """Why this process does not compute as ``reproducibility`` asks (None: it does). Only
     ``every_cpu`` asks for particular paths; ``machine`` takes what the process has."""
@@ -169,7 +155,7 @@ def mismatch(reproducibility: Reproducibility) -> str | None:
         f"train.reproducibility is every_cpu, but this process computes with MKL branch "
         f"{got[0]} and torch's {got[1]} kernels (every_cpu: {wanted['MKL_CBWR']} and AVX2). "
         "These are fixed when torch loads: run it with reacher-train, or call "
-        "reacher_agent.cpu_paths.choose('every_cpu') before torch is imported"
+        "reacher_agent.training.cpu_paths.choose('every_cpu') before torch is imported"
         + ("" if _has_avx2_fma() else "; this CPU has no AVX2 and FMA, which every_cpu needs")
     )
 

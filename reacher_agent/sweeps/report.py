@@ -1,5 +1,5 @@
-"""The study's table (:mod:`reacher_agent.study`) as ``reacher-sweep summarize`` prints it: a few
-lines per group, Markdown rows per run and per round, and the curves' plot."""
+"""The study's table (:mod:`reacher_agent.sweeps.study`) as ``reacher-sweep summarize`` prints
+it: a few lines per group, Markdown rows per run and per round, and the curves' plot."""
 
 from __future__ import annotations
 

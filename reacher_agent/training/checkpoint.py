@@ -3,7 +3,7 @@
 Layout, under ``results/<run-id>/checkpoints/``::
 
     episode-000050/
-        state.pt      the run's components' state dicts (reacher_agent.trainer.Trainer)
+        state.pt      the run's components' state dicts (reacher_agent.training.trainer.Trainer)
         replay.npz    the replay buffer (optional: checkpoint.save_replay)
 
 A checkpoint is written into ``episode-000050.partial/`` and renamed into place, so a run
@@ -23,9 +23,9 @@ from typing import Any
 
 import torch
 
-from reacher_agent import stopping
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.paths import NoSuchTarget, RunPaths, checkpoint_name, list_checkpoints
+from reacher_agent.training import stopping
+from reacher_agent.training.folder import NoSuchTarget, RunPaths, checkpoint_name, list_checkpoints
 
 FORMAT = "reacher-agent-checkpoint"
 VERSION = 2  # 2: one state dict per component; 1 (read and upgraded): one flat dict
@@ -47,7 +47,7 @@ def save_checkpoint(
 ) -> Path:
     """Write a checkpoint for ``episode``; returns its folder. ``extras`` writes more files
     into the folder before it is renamed into place (the policy's ONNX model). A stop signal
-    that arrives meanwhile waits until it is written (:mod:`reacher_agent.stopping`)."""
+    that arrives meanwhile waits until it is written (:mod:`reacher_agent.training.stopping`)."""
     with stopping.protected():
         try:
             return _save(directory, episode, state, replay, keep_last, extras)

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Annotated, Any, NamedTuple
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator
 
 from reacher_agent.config import (
     ConfigError,
@@ -39,13 +39,10 @@ from reacher_agent.config import (
     format_errors,
     read_yaml,
 )
+from reacher_agent.config.strict import Strict
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False)
-
-
-class TrialSettings(_Strict):
+class TrialSettings(Strict):
     """What each trial gets: its budget and its Ray resources."""
 
     episodes: Annotated[int, Field(gt=0)] | None = None  # None: the configuration's
@@ -57,7 +54,7 @@ class TrialSettings(_Strict):
     eval_episodes: Annotated[int, Field(ge=0)] = 5
 
 
-class SweepSpec(_Strict):
+class SweepSpec(Strict):
     """A sweep file, validated as strictly as a run's configuration."""
 
     name: str

@@ -1,5 +1,5 @@
-"""What :class:`~reacher_agent.trainer.Trainer` needs of its collaborators, their faces as
-protocols, and of the configuration, :class:`TrainSettings`. The makers (the learner, the
+"""What :class:`~reacher_agent.training.trainer.Trainer` needs of its collaborators, as
+Protocols, and of the configuration, :class:`TrainSettings`. The makers (the learner, the
 policy, the profiler, the sinks) live elsewhere; the trainer and its tests know them by these
 alone.
 """
@@ -20,17 +20,17 @@ class Stateful(Protocol):
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
 
-class LearnerFace(Stateful, Protocol):
+class LearnerProtocol(Stateful, Protocol):
     updates: int
 
 
-class PolicyFace(Stateful, Protocol):
+class PolicyProtocol(Stateful, Protocol):
     def start_episode(self, episode: int, warming_up: bool) -> None: ...
     def reset(self) -> None: ...
     def __call__(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-class ProfilerFace(Stateful, Protocol):
+class ProfilerProtocol(Stateful, Protocol):
     variant: str
 
     def due(self, episode: int) -> bool: ...
@@ -38,8 +38,8 @@ class ProfilerFace(Stateful, Protocol):
     def run_round(self, episode: int) -> RoundResult: ...
 
 
-class ConditionsFace(Stateful, Protocol):
-    """The varying environment parameters (reacher_agent.conditions.EnvConditions)."""
+class ConditionsProtocol(Stateful, Protocol):
+    """The varying environment parameters (reacher_agent.training.conditions.EnvConditions)."""
 
     def episode(self, episode: int) -> dict[str, float] | None: ...
     def round(self, round_: int) -> dict[str, float] | None: ...
@@ -48,7 +48,7 @@ class ConditionsFace(Stateful, Protocol):
 
 
 class FinalOutcome(Protocol):
-    """What the final round did (reacher_agent.final_round.FinalResult)."""
+    """What the final round did (reacher_agent.deploy.final_round.FinalResult)."""
 
     decisions: int
     eval_time: float
@@ -56,8 +56,8 @@ class FinalOutcome(Protocol):
     def record(self, episode: int) -> dict[str, Any]: ...
 
 
-class FinalFace(Protocol):
-    """The run's last round before it deploys (reacher_agent.final_round.FinalRound)."""
+class FinalRoundProtocol(Protocol):
+    """The run's last round before it deploys (reacher_agent.deploy.final_round.FinalRound)."""
 
     def run(self, episode: int, last_checkpoint: Path) -> FinalOutcome: ...
 
@@ -66,7 +66,7 @@ class Journal(Protocol):
     lines: int  # lines written to metrics.jsonl so far
 
 
-class CheckpointsFace(Protocol):
+class CheckpointsProtocol(Protocol):
     def save(self, episode: int, state: dict[str, Any]) -> Path: ...
 
 

@@ -1,6 +1,7 @@
 """``env.params`` values in ``mlagents-learn``'s ``environment_parameters`` form: a number, a
 sampler, or a curriculum of lessons. Validated as strictly as the rest of the configuration;
-drawn by :mod:`reacher_agent.conditions`. This module knows no numpy, no torch, no environment.
+drawn by :mod:`reacher_agent.training.conditions`. This module knows no numpy, no torch, no
+environment.
 
 ::
 
@@ -25,14 +26,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic import BaseModel, Discriminator, Field, Tag, model_validator
+
+from reacher_agent.config.strict import Strict
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False)
-
-
-class _UniformParameters(_Strict):
+class _UniformParameters(Strict):
     min_value: float = 0.0
     max_value: float = 1.0
 
@@ -43,13 +42,15 @@ class _UniformParameters(_Strict):
         return self
 
 
-class _GaussianParameters(_Strict):
+class _GaussianParameters(Strict):
     mean: float = 1.0
     st_dev: Annotated[float, Field(ge=0)] = 1.0
 
 
-class _MultiRangeParameters(_Strict):
-    intervals: Annotated[list[tuple[float, float]], Field(min_length=1)] = [(0.0, 1.0)]
+class _MultiRangeParameters(Strict):
+    intervals: Annotated[list[tuple[float, float]], Field(min_length=1)] = Field(
+        default_factory=lambda: [(0.0, 1.0)]
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> _MultiRangeParameters:
@@ -59,28 +60,28 @@ class _MultiRangeParameters(_Strict):
         return self
 
 
-class _ConstantParameters(_Strict):
+class _ConstantParameters(Strict):
     value: float = 0.0
 
 
-class UniformSampler(_Strict):
+class UniformSampler(Strict):
     sampler_type: Literal["uniform"]
     sampler_parameters: _UniformParameters = Field(default_factory=_UniformParameters)
 
 
-class GaussianSampler(_Strict):
+class GaussianSampler(Strict):
     sampler_type: Literal["gaussian"]
     sampler_parameters: _GaussianParameters = Field(default_factory=_GaussianParameters)
 
 
-class MultiRangeUniformSampler(_Strict):
+class MultiRangeUniformSampler(Strict):
     """Uniform over the union of the intervals (each weighted by its length, as ML-Agents)."""
 
     sampler_type: Literal["multirangeuniform"]
     sampler_parameters: _MultiRangeParameters = Field(default_factory=_MultiRangeParameters)
 
 
-class ConstantSampler(_Strict):
+class ConstantSampler(Strict):
     sampler_type: Literal["constant"]
     sampler_parameters: _ConstantParameters = Field(default_factory=_ConstantParameters)
 
@@ -91,7 +92,7 @@ Sampler = Annotated[
 ]
 
 
-class CompletionCriteria(_Strict):
+class CompletionCriteria(Strict):
     """When a lesson is done (``mlagents-learn``'s ``completion_criteria``).
 
     ``measure: reward``: the mean episode score (over the arms) of the lesson's last
@@ -126,13 +127,13 @@ LessonValue = Annotated[
 ]
 
 
-class Lesson(_Strict):
+class Lesson(Strict):
     name: str
     value: LessonValue
     completion_criteria: CompletionCriteria | None = None
 
 
-class Curriculum(_Strict):
+class Curriculum(Strict):
     """Lessons in order; each but the last ends on its ``completion_criteria`` (the last one's,
     if given, is ignored, as ML-Agents does)."""
 

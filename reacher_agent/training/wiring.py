@@ -1,7 +1,8 @@
 """The composition root: builds the environment, learner, policy, replay, profiler and sinks of
-a run from its configuration, wires them into a :class:`~reacher_agent.trainer.Trainer`, and
-closes what it opened. What runs a trained policy (``reacher-eval``, ``-select``, ``-export``)
-is :mod:`reacher_agent.trained`. The run folder's layout is :class:`~reacher_agent.paths.RunPaths`'.
+a run from its configuration, wires them into a
+:class:`~reacher_agent.training.trainer.Trainer`, and closes what it opened. What runs a trained
+policy (``reacher-eval``, ``-select``, ``-export``) is :mod:`reacher_agent.deploy.policies`; the
+run folder's layout is :class:`~reacher_agent.training.folder.RunPaths`'.
 """
 
 from __future__ import annotations
@@ -10,14 +11,11 @@ import os
 import shutil
 import sys
 import uuid
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from reacher_agent import checkpoint as ckpt
-from reacher_agent.conditions import EnvConditions
 from reacher_agent.config import BetaLambda, Config, write_config
 from reacher_agent.consensus import MixLambda, RewardProfiler
 from reacher_agent.ddpg import (
@@ -27,94 +25,23 @@ from reacher_agent.ddpg import (
     OUNoise,
     ReplayBuffer,
 )
-from reacher_agent.evaluation import CandidateRollouts
-from reacher_agent.final_round import FinalRound
-from reacher_agent.loop import StoreAndLearn, UpdateSchedule
+from reacher_agent.deploy.final_round import FinalRound
+from reacher_agent.deploy.onnx_model import export_policy
 from reacher_agent.metrics import MetricsSink, Sinks
 from reacher_agent.metrics.console import ConsoleSink
 from reacher_agent.metrics.jsonl import JsonlSink, read_records, truncate_lines
-from reacher_agent.onnx_model import export_policy
-from reacher_agent.paths import RunPaths
-from reacher_agent.run import RunError, Stream, rng
-from reacher_agent.threads import govern_threads
-from reacher_agent.trainer import Trainer, TrainSummary
-from reacher_agent.trainer_faces import TrainSettings
-from unity_env import make_env
-from unity_env.arms import ArmsEnv, UnityBuildError
+from reacher_agent.training import checkpoint as ckpt
+from reacher_agent.training.conditions import EnvConditions
+from reacher_agent.training.environments import make_arms_env, resolve_device
+from reacher_agent.training.episode import StoreAndLearn, UpdateSchedule
+from reacher_agent.training.folder import RunError, RunPaths
+from reacher_agent.training.protocols import TrainSettings
+from reacher_agent.training.rollouts import CandidateRollouts
+from reacher_agent.training.streams import Stream, rng
+from reacher_agent.training.threads import govern_threads
+from reacher_agent.training.trainer import Trainer, TrainSummary
+from unity_env.arms import ArmsEnv
 from unity_env.geometry import goal_radius
-from unity_env.multi import InSubprocess, MultiArmsEnv
-
-
-def resolve_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device = torch.device(name)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise RunError(f"device {name!r} asked for, but CUDA is not available; use --device cpu")
-    return device
-
-
-def make_arms_env(
-    config: Config, log_folder: Path | None = None, pipelined: bool = False
-) -> ArmsEnv:
-    """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
-    process of its own (builds at worker ids ``worker_id`` on; one too when ``pipelined``, so
-    that it steps beside the learner); a Unity build writes its log into ``log_folder``."""
-    e = config.env
-    if e.num_envs == 1 and not pipelined:
-        kind, kwargs = env_spec(config, 0, log_folder)
-        return make_env(kind, **kwargs).arms
-    kind = "build" if e.kind == "unity" else "stand-in"
-    names = [
-        (f"{kind} {k + 1} of {e.num_envs}" if e.num_envs > 1 else f"the {kind}")
-        + (f" (worker id {e.unity.worker_id + k})" if e.kind == "unity" else "")
-        for k in range(e.num_envs)
-    ]
-    # started side by side: a Unity build takes seconds to start
-    with ThreadPoolExecutor(max_workers=e.num_envs) as pool:
-        futures = [
-            pool.submit(InSubprocess, *env_spec(config, k, log_folder), name)
-            for k, name in enumerate(names)
-        ]
-    workers, failure = [], None
-    for name, future in zip(names, futures, strict=True):
-        try:
-            workers.append(future.result())
-        except UnityBuildError as error:
-            failure = failure or type(error)(f"{name}: {error}")
-    if failure is not None:
-        for worker in workers:
-            worker.close()
-        raise failure
-    return MultiArmsEnv(workers, names)
-
-
-def env_spec(config: Config, index: int, log_folder: Path | None) -> tuple[str, dict]:
-    """``make_env``'s arguments for environment ``index`` of ``config``."""
-    env = config.env
-    if env.kind == "unity":
-        u = env.unity
-        return "unity", dict(
-            file_name=u.binary,
-            worker_id=u.worker_id + index,
-            base_port=u.base_port,
-            bind=u.bind,
-            no_graphics=u.no_graphics,
-            time_scale=u.time_scale,
-            env_params=env.fixed_params,
-            timeout_wait=u.timeout_wait,
-            seed=config.train.seed + index,
-            log_folder=log_folder,
-            quality_level=u.quality_level,
-            width=u.width,
-            height=u.height,
-        )
-    return env.kind, dict(
-        num_arms=env.num_arms,
-        max_angular_speed=env.max_angular_speed,
-        goal_height=env.goal_height,
-        **env.fixed_params,
-    )
 
 
 def make_profiler(
