@@ -1,6 +1,8 @@
 """Reward profiling: voting and tie rules (property tests), snapshots, mixing, the evaluation
 assignment and profiling rounds with a fake evaluator."""
 
+import io
+
 import numpy as np
 import pytest
 import torch
@@ -20,6 +22,7 @@ from reacher_agent.consensus import (
     vote,
 )
 from reacher_agent.ddpg.learner import Learner
+from reacher_agent.ddpg.replay import Batch
 
 # -- voting ---------------------------------------------------------------------------------
 
@@ -295,3 +298,157 @@ def test_an_old_margin_keeps_old_only_when_it_is_that_much_better():
     assert vote(split).winner == "old" and vote(split).ballots == {"old": 2, "new": 2}
     # a tie in ballots: old kept only if it scores the margin better overall
     assert vote(split, old_margin=0.5).winner == "new"
+
+
+# -- restore: full (the learner state that went on with the parameters) ---------------------
+
+
+def updated_learner(steps, algorithm="ddpg", seed=0):
+    config = DDPGConfig(algorithm=algorithm, actor_hidden=[8], critic_hidden=[8], policy_delay=2)
+    live = Learner(config, 5, 2, np.ones(5, dtype=np.float32), torch.device("cpu"), seed=0)
+    train(live, steps, seed)
+    return live
+
+
+def train(live, steps, seed):
+    rng = np.random.default_rng(seed)
+    f = np.float32
+    for _ in range(steps):
+        obs, next_obs = rng.standard_normal((2, 16, 5)).astype(f)
+        action, reward = rng.uniform(-1, 1, (16, 2)).astype(f), rng.uniform(0, 0.1, 16).astype(f)
+        live.update(Batch(obs, action, reward, next_obs, np.zeros(16, f)))
+
+
+def rewound(live):
+    """What a full restore of scope actor_critic rewinds: the learner's state but for the
+    observation statistics, the sampling generator and the update count, which go on."""
+    state = live.state_dict()
+    return {k: v for k, v in state.items() if k not in ("normalizer", "generator", "updates")}
+
+
+def assert_same(a, b, path="state"):
+    if isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), path
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            assert_same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{path}[{i}]")
+    else:
+        assert a == b, path
+
+
+def profiler_of(live, scope, restore, winners):
+    """A three-points profiler over ``live`` whose rollouts let ``winners`` (one a round) win."""
+    rounds = iter(winners)
+
+    def rollouts(candidates, plan, number):
+        best = next(rounds)
+        return Scored({n: [[1.0 if n == best else 0.0]] * plan.voters for n in candidates}, 4, 4000)
+
+    return RewardProfiler(
+        "three_points", 50, num_arms=20, voters=5, eval_episodes=5,
+        mix_lambda=MixLambda(fixed=0.8), rng=np.random.default_rng(0),
+        get_params=lambda: live.profiled_parameters(scope, restore),
+        set_params=live.load_profiled_parameters, rollouts=rollouts,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
+def test_after_a_full_restore_that_keeps_old_the_learner_state_is_the_one_of_the_round_before(
+    algorithm,
+):
+    live = updated_learner(5, algorithm)
+    profiler = profiler_of(live, "actor_critic", "full", ["new", "old"])
+    train(live, 7, seed=1)
+    assert profiler.run_round(50).vote.winner == "new"
+    at_round = rewound(live)
+    updates = live.updates
+    train(live, 9, seed=2)
+    # a checkpoint between the rounds: what the round restores comes back (weights_only)
+    buffer = io.BytesIO()
+    torch.save(profiler.state_dict(), buffer)
+    buffer.seek(0)
+    profiler.load_state_dict(torch.load(buffer, weights_only=True))
+    assert profiler.run_round(100).vote.winner == "old"
+    assert_same(rewound(live), at_round)  # the actor, the critics, their targets, Adam's moments
+    assert live.updates == updates + 9  # time goes on
+    # and the learner trains on from it as from the state it restored
+    twin = updated_learner(0, algorithm)
+    twin.load_state_dict({**live.state_dict()})
+    train(live, 3, seed=3)
+    train(twin, 3, seed=3)
+    assert_same(live.state_dict(), twin.state_dict())
+
+
+def test_a_parameters_restore_keeps_the_targets_and_moments_that_went_on():
+    live = updated_learner(5)
+    profiler = profiler_of(live, "actor_critic", "parameters", ["old"])
+    before = rewound(live)
+    train(live, 9, seed=2)
+    went_on = rewound(live)
+    profiler.run_round(50)
+    after = rewound(live)
+    assert_same(after["actor"], before["actor"])
+    assert_same(after["critics"], before["critics"])
+    assert_same(after["target_actor"], went_on["target_actor"])
+    assert_same(after["actor_optimizer"], went_on["actor_optimizer"])
+
+
+def test_a_full_restore_of_the_actor_rewinds_its_target_and_moments_and_leaves_the_critics():
+    live = updated_learner(5)
+    profiler = profiler_of(live, "actor", "full", ["old"])
+    before = rewound(live)
+    train(live, 9, seed=2)
+    went_on = rewound(live)
+    profiler.run_round(50)
+    after = rewound(live)
+    for part in ("actor", "target_actor", "actor_optimizer"):
+        assert_same(after[part], before[part], part)
+    for part in ("critics", "target_critics", "critic_optimizer"):
+        assert_same(after[part], went_on[part], part)
+
+
+def test_a_full_mix_mixes_targets_and_moments_as_the_parameters():
+    old, new = updated_learner(4), updated_learner(11, seed=5)
+    a = old.profiled_parameters("actor_critic", "full")
+    b = new.profiled_parameters("actor_critic", "full")
+    assert {k.split(".")[0] for k in a} == {
+        "actor", "critics", "target_actor", "target_critics", "actor_optimizer", "critic_optimizer",
+    }  # fmt: skip
+    mixed = mix(b, a, 0.8)
+    old.load_profiled_parameters(mixed)
+    for name, tensor in old.profiled_parameters("actor_critic", "full").items():
+        assert torch.equal(tensor, torch.lerp(a[name], b[name], 0.8)), name
+
+
+def test_the_moments_before_the_first_step_are_the_zeros_it_starts_from():
+    fresh, loaded = updated_learner(0), updated_learner(0)
+    moments = fresh.profiled_parameters("actor_critic", "full")
+    assert float(moments["actor_optimizer.0.step"]) == 0.0
+    assert not moments["critic_optimizer.1.exp_avg_sq"].any()
+    loaded.load_profiled_parameters(moments)  # a round that keeps the first old
+    train(fresh, 3, seed=1)
+    train(loaded, 3, seed=1)
+    assert_same(fresh.state_dict(), loaded.state_dict())
+
+
+def test_moments_of_another_network_are_refused():
+    live, other = updated_learner(2), Learner(
+        DDPGConfig(actor_hidden=[4], critic_hidden=[8]), 5, 2, np.ones(5, dtype=np.float32),
+        torch.device("cpu"), seed=0)  # fmt: skip
+    moments = _moments(other.profiled_parameters("actor", "full"))
+    with pytest.raises(ValueError, match="parameter 0 do not fit its shape"):
+        live.actor_optimizer.load_moments(moments)
+    with pytest.raises(ValueError, match="this optimizer needs 4 parameters"):
+        live.actor_optimizer.load_moments({"0.step": moments["0.step"]})
+    with pytest.raises(ValueError, match="unknown profiling restore 'all'"):
+        live.profiled_parameters("actor", "all")
+
+
+def _moments(params):
+    return {k.removeprefix("actor_optimizer."): v for k, v in params.items()
+            if k.startswith("actor_optimizer.")}  # fmt: skip

@@ -232,6 +232,10 @@ class ProfilingConfig(_Section):
         Discriminator(lambda v: "beta spec" if isinstance(v, Mapping | BetaLambda) else "number"),
     ] = Field(default_factory=BetaLambda)
     scope: Literal["actor", "actor_critic"] = "actor"
+    # what a round loads with the winner's parameters: only those (their targets and Adam
+    # moments go on as they were), or full: each network in scope with its target and its
+    # optimizer's moments as they were when the winner was taken (mix mixes those too)
+    restore: Literal["parameters", "full"] = "parameters"
     # how much better (mean return) old must score than every other candidate to be kept:
     # 0, the paper's rule, keeps old on a tie
     old_margin: NonNegativeFloat = 0.0

@@ -71,6 +71,39 @@ class FusedAdam:
             found_inf=None,
         )
 
+    def moments(self) -> dict[str, torch.Tensor]:
+        """The state a step carries on, as copies: ``"<parameter index>.step"``, ``.exp_avg``
+        and ``.exp_avg_sq``; before the first step, the zeros that step would start from."""
+        out = {}
+        for i, p in enumerate(self.params):
+            state = self.state.get(i) or {
+                "step": torch.zeros((), dtype=torch.float32, device=p.device),
+                "exp_avg": torch.zeros_like(p),
+                "exp_avg_sq": torch.zeros_like(p),
+            }
+            out |= {f"{i}.{key}": tensor.clone() for key, tensor in state.items()}
+        return out
+
+    def load_moments(self, moments: dict[str, torch.Tensor]) -> None:
+        """Go on from :meth:`moments`' state (copied: later steps leave ``moments`` alone)."""
+        expected = {f"{i}.{key}" for i in range(len(self.params))
+                    for key in ("step", "exp_avg", "exp_avg_sq")}  # fmt: skip
+        if moments.keys() != expected:
+            raise ValueError(
+                f"the moments hold {sorted(moments)[:3]}..., this optimizer needs "
+                f"{len(self.params)} parameters' step, exp_avg and exp_avg_sq"
+            )
+        for i, p in enumerate(self.params):
+            if moments[f"{i}.exp_avg"].shape != p.shape:
+                raise ValueError(
+                    f"the moments of parameter {i} do not fit its shape {list(p.shape)}"
+                )
+        self.state = {
+            i: {key: moments[f"{i}.{key}"].detach().clone()
+                for key in ("step", "exp_avg", "exp_avg_sq")}
+            for i in range(len(self.params))
+        }  # fmt: skip
+
     def state_dict(self) -> dict[str, Any]:
         """``torch.optim.Adam(fused=True)``'s state dict (live tensors, as there)."""
         group = {

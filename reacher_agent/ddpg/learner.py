@@ -31,6 +31,11 @@ from reacher_agent.ddpg.adam import FusedAdam
 from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
 from reacher_agent.ddpg.replay import Batch
 
+# what each profiling scope compares, and what a full restore rewinds with each network
+SCOPES = {"actor": ("actor",), "actor_critic": ("actor", "critics")}
+TARGET = {"actor": "target_actor", "critics": "target_critics"}
+OPTIMIZER = {"actor": "actor_optimizer", "critics": "critic_optimizer"}
+
 
 def soft_update(
     targets: Sequence[torch.Tensor], sources: Sequence[torch.Tensor], tau: float
@@ -155,26 +160,39 @@ class Learner:
     def load_policy_parameters(self, params: dict[str, torch.Tensor]) -> None:
         self.actor.load_state_dict(params)
 
-    def profiled_parameters(self, scope: str) -> dict[str, torch.Tensor]:
-        """A copy of the parameters reward profiling compares: the actor's (``actor.*``), and
-        with scope ``actor_critic`` the critics' too (``critics.*``)."""
-        modules = {"actor": self.actor}
-        if scope == "actor_critic":
-            modules["critics"] = self.critics
-        elif scope != "actor":
+    def profiled_parameters(
+        self, scope: str, restore: str = "parameters"
+    ) -> dict[str, torch.Tensor]:
+        """A copy of what reward profiling compares and loads back: the actor's parameters
+        (``actor.*``), with scope ``actor_critic`` the critics' too (``critics.*``); with
+        restore ``full``, each of those networks' target (``target_actor.*``,
+        ``target_critics.*``) and its optimizer's moments (``actor_optimizer.*``,
+        ``critic_optimizer.*``), the learner state that went on with them."""
+        if scope not in SCOPES:
             raise ValueError(f"unknown profiling scope {scope!r}; use actor or actor_critic")
-        return {
-            f"{prefix}.{name}": tensor.detach().clone()
-            for prefix, module in modules.items()
-            for name, tensor in module.state_dict().items()
-        }
+        if restore not in ("parameters", "full"):
+            raise ValueError(f"unknown profiling restore {restore!r}; use parameters or full")
+        parts: dict[str, dict[str, torch.Tensor]] = {}
+        for network in SCOPES[scope]:
+            parts[network] = getattr(self, network).state_dict()
+            if restore == "full":
+                parts[TARGET[network]] = getattr(self, TARGET[network]).state_dict()
+                optimizer = OPTIMIZER[network]
+                parts[optimizer] = getattr(self, optimizer).moments()
+        return {f"{prefix}.{name}": tensor.detach().clone()
+                for prefix, part in parts.items() for name, tensor in part.items()}  # fmt: skip
 
     def load_profiled_parameters(self, params: dict[str, torch.Tensor]) -> None:
-        """Load what :meth:`profiled_parameters` gave (targets and optimizers are kept)."""
-        for prefix, module in (("actor", self.actor), ("critics", self.critics)):
+        """Load what :meth:`profiled_parameters` gave; what it did not hold (the targets and
+        optimizers, unless restored in full) goes on as it is."""
+        for prefix in ("actor", "critics", "target_actor", "target_critics"):
             part = _part(params, prefix)
             if part:
-                module.load_state_dict(part)
+                getattr(self, prefix).load_state_dict(part)
+        for prefix in ("actor_optimizer", "critic_optimizer"):
+            part = _part(params, prefix)
+            if part:
+                getattr(self, prefix).load_moments(part)
 
     @torch.no_grad()
     def act_with(self, params: dict[str, torch.Tensor], obs: np.ndarray) -> np.ndarray:

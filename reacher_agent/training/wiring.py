@@ -69,7 +69,7 @@ def make_profiler(
             eval_episodes=p.eval_episodes,
             mix_lambda=mix_lambda,
             rng=rng(config.train.seed, Stream.MIX_LAMBDA),
-            get_params=lambda: learner.profiled_parameters(p.scope),
+            get_params=lambda: learner.profiled_parameters(p.scope, p.restore),
             set_params=learner.load_profiled_parameters,
             rollouts=CandidateRollouts(
                 env,
