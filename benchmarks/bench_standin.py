@@ -137,7 +137,8 @@ def main() -> None:
     for policy in ("scripted", "random", "zero"):
         s = episode_scores(policy, seeds, args.arms)
         print(
-            f"score [{policy}]: mean {s.mean():.3f} +- {s.std():.3f} over {len(seeds)} episodes "
+            f"score [{policy}]: mean {s.mean():.3f} +- {s.std(ddof=1):.3f} (sample std) over "
+            f"{len(seeds)} episodes "
             f"(min {s.min():.3f}, max {s.max():.3f}), mean over {args.arms} arms per episode"
         )
 

@@ -30,6 +30,7 @@ import torch  # noqa: E402
 from reacher_agent.cli import EVAL_SEED  # noqa: E402
 from reacher_agent.config import apply_overrides, build_config, read_yaml  # noqa: E402
 from reacher_agent.deploy.policies import evaluate_checkpoint  # noqa: E402
+from reacher_agent.sweeps.study import sample_std  # noqa: E402
 from reacher_agent.training.checkpoint import find_checkpoint  # noqa: E402
 from reacher_agent.training.folder import RunPaths, list_checkpoints  # noqa: E402
 
@@ -44,7 +45,7 @@ def report(run: Path, speeds: tuple[float, ...], episodes: int) -> dict[str, dic
         config = build_config(apply_overrides(read_yaml(paths.config),
                                               [f"env.params.goal_speed={speed}"]))  # fmt: skip
         scores = evaluate_checkpoint(config, checkpoint, episodes, EVAL_SEED)
-        out[f"{speed:g}"] = {"mean": float(scores.mean()), "std": float(scores.std())}
+        out[f"{speed:g}"] = {"mean": float(scores.mean()), "std": sample_std(scores.ravel())}
     return out
 
 
@@ -93,7 +94,7 @@ def main() -> None:
         for setting in settings:
             means = [t[f"{speed:g}"]["mean"] for k, t in trials.items() if k.startswith(setting)]
             table.setdefault(setting, []).append(means)
-            cells.append(f"{np.mean(means):.2f} +- {np.std(means):.2f} ({len(means)})")
+            cells.append(f"{np.mean(means):.2f} +- {sample_std(means):.2f} (n={len(means)})")
         print(f"| {speed:g} | {' | '.join(cells)} |")
     print(
         "\npaired by seed (the same train.seed: the same initial networks), the mean "
@@ -114,7 +115,7 @@ def main() -> None:
         fig, ax = plt.subplots(figsize=(7, 4))
         for setting, rows in table.items():
             mean = [np.mean(r) for r in rows]
-            std = [np.std(r) for r in rows]
+            std = [sample_std(r) for r in rows]
             ax.errorbar(SPEEDS, mean, yerr=std, marker="o", capsize=3, label=setting)
         ax.axvspan(0.5, 3.0, color="grey", alpha=0.08, label="uniform's training range")
         ax.set_xlabel("goal_speed (evaluation)")

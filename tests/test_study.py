@@ -166,6 +166,8 @@ def test_settings_run_as_sweeps_of_their_own_are_one_table_compared_by_seed(tmp_
     assert list(table) == ["variant=vanilla", "variant=three_points", "scope=actor_critic"]
     row = table["scope=actor_critic"]
     assert row["seeds"] == [0, 1]
+    # finals 25 and 26: their sample standard deviation (n - 1), not the population's 0.5
+    assert row["final_std"] == pytest.approx(np.std([25.0, 26.0], ddof=1))
     assert row["vs_baseline"]["final"]["mean"] == pytest.approx(-4.5)  # 25.5 - 30, 2 pairs
     assert row["vs_baseline"]["final"]["n"] == 2
     assert row["vs_others"]["variant=three_points"]["final"]["mean"] == pytest.approx(-5.5)

@@ -101,7 +101,7 @@ def format_rounds(table: Mapping[str, Mapping[str, Any]]) -> str:
 
 
 def plot(table: Mapping[str, Mapping[str, Any]], path: Path, title: str, target: float = 30.0):
-    """Mean +- std over seeds of each group's curve, every seed's curve faint beneath."""
+    """Mean +- sample std over seeds of each group's curve, every seed's curve faint beneath."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -114,7 +114,8 @@ def plot(table: Mapping[str, Mapping[str, Any]], path: Path, title: str, target:
         x = np.arange(1, curves.shape[1] + 1)
         for curve in curves:
             ax.plot(x, curve, color=color, alpha=0.18, linewidth=0.7)
-        mean, std = curves.mean(0), curves.std(0)
+        mean = curves.mean(0)
+        std = curves.std(0, ddof=1) if len(curves) > 1 else np.zeros_like(mean)
         ax.plot(x, mean, color=color, label=label, linewidth=1.8)
         ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.15)
     ax.axhline(target, color="grey", linestyle="--", linewidth=0.8)

@@ -2,7 +2,8 @@
 
 Per group of runs (one setting over seeds):
 
-- final return: mean training score of the last 10 episodes, mean +- std over seeds;
+- final return: mean training score of the last 10 episodes, mean +- sample std (n - 1)
+  over seeds;
 - solved: the episode at which the trailing ``train.solved_window`` mean first reaches
   ``train.solved_score``; reached: the episode at which the trailing 10-episode mean does;
 - rounds to 0.95 x best: profiling periods until the trailing 10-episode mean first reaches 95%
@@ -63,6 +64,13 @@ class RunRecord:
     @property
     def seed(self) -> int:
         return self.config.train.seed
+
+
+def sample_std(values: Any) -> float:
+    """The sample standard deviation (n - 1 in the denominator: 3 to 5 seeds' spread, not
+    understated by the population formula's 1.1-1.2x); 0 for a single value."""
+    values = np.asarray(values, dtype=float)
+    return float(values.std(ddof=1)) if values.size > 1 else 0.0
 
 
 def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
@@ -236,13 +244,13 @@ def summarize_groups(
             "seeds": [r.seed for r in runs],
             "episodes": episodes,
             "final_mean": float(np.mean(finals)),
-            "final_std": float(np.std(finals)),
+            "final_std": sample_std(finals),
             "finals": finals,
             "solved": [solved_episode(r.scores, t.solved_window, t.solved_score) for r in runs],
             "reached": [first_reaching(r.scores, t.solved_score) for r in runs],
             "rounds_to_95": [_round(rounds_to_95(r.scores, every)) for r in runs],
             "variability_reduction_pct": (float(100 * (1 - var / base_var)) if base_var else None),
-            "within_run_std": float(np.mean([r.scores[half:].std() for r in runs])),
+            "within_run_std": float(np.mean([sample_std(r.scores[half:]) for r in runs])),
             "worst_drop": [a["worst_drop"] for a in afters],
             "episodes_below": [a["episodes_below"] for a in afters],
             "final_eval": [r.final_eval for r in runs],
