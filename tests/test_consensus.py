@@ -178,8 +178,8 @@ def test_mix_is_lambda_new_plus_one_minus_lambda_old_on_real_networks():
     torch.testing.assert_close(mix(new, old, 1.0)["actor.net.0.weight"], new["actor.net.0.weight"])
     # the mixed actor acts like a real network
     obs = np.random.default_rng(0).standard_normal((3, 5)).astype(np.float32)
-    assert a.act_with(mixed, obs).shape == (3, 2)
-    assert np.array_equal(a.act_with(old, obs), a.act(obs))
+    assert a.policy_with(mixed)(obs).shape == (3, 2)
+    assert np.array_equal(a.policy_with(old)(obs), a.act(obs))  # the same bits
     with pytest.raises(ValueError, match="different networks"):
         mix(new, a.profiled_parameters("actor_critic"), 0.5)
 

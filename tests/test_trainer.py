@@ -108,7 +108,7 @@ def make_trainer(tmp_path, env=None, variant="three_points", every=2, **changes)
         mix_lambda=MixLambda(fixed=0.5), rng=np.random.default_rng([3, 5]),
         get_params=lambda: learner.profiled_parameters("actor"),
         set_params=learner.load_profiled_parameters,
-        rollouts=CandidateRollouts(env, learner.act_with, seed=3, store=replay),
+        rollouts=CandidateRollouts(env, learner.policy_with, seed=3, store=replay),
     )  # fmt: skip
     journal, listed = JsonlSink(tmp_path / f"metrics-{id(env)}.jsonl"), ListSink()
     checkpoints = MemoryCheckpoints(replay)

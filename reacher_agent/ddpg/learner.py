@@ -18,7 +18,7 @@ metrics as a dict.
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -194,11 +194,22 @@ class Learner:
             if part:
                 getattr(self, prefix).load_moments(part)
 
-    @torch.no_grad()
-    def act_with(self, params: dict[str, torch.Tensor], obs: np.ndarray) -> np.ndarray:
-        """Deterministic actions of the actor part of ``params`` (see profiled_parameters)."""
-        x = self.normalizer(torch.as_tensor(obs, dtype=torch.float32, device=self.device))
-        return torch.func.functional_call(self.actor, _part(params, "actor"), (x,)).cpu().numpy()
+    def policy_with(self, params: dict[str, torch.Tensor]) -> Callable[[np.ndarray], np.ndarray]:
+        """The deterministic policy of the actor part of ``params`` (see profiled_parameters):
+        raw observations ``[n, obs_dim]`` to actions, through this learner's normalizer. It
+        acts with a copy of the actor that holds those parameters: the same arithmetic as
+        :meth:`act`, without ``torch.func.functional_call``'s reparametrization at every
+        call, which took half of a profiling round (BENCHMARKS.md, reward profiling)."""
+        actor = copy.deepcopy(self.actor).requires_grad_(False)
+        actor.load_state_dict(_part(params, "actor"))
+        normalizer, device = self.normalizer, self.device
+
+        @torch.no_grad()
+        def act(obs: np.ndarray) -> np.ndarray:
+            x = torch.as_tensor(obs, dtype=torch.float32, device=device)
+            return actor(normalizer(x)).cpu().numpy()
+
+        return act
 
     def state_dict(self) -> dict[str, Any]:
         """Everything the learner needs to continue, as copies (optimizers hand out their live

@@ -16,24 +16,24 @@ from reacher_agent.training.streams import eval_seed
 from unity_env.arms import ArmsEnv
 
 Params = dict[str, torch.Tensor]
-ActWith = Callable[[Params, np.ndarray], np.ndarray]  # (parameters, obs [n, obs_dim]) -> actions
+Policy = Callable[[np.ndarray], np.ndarray]  # obs [n, obs_dim] -> actions [n, act_dim]
+PolicyWith = Callable[[Params], Policy]  # the deterministic policy of given parameters
 
 
 class _AssignedPolicy:
     """Each arm acts with its assigned candidate's parameters; no noise."""
 
-    def __init__(self, act_with: ActWith, params: list[Params], assignment: np.ndarray) -> None:
-        self.act_with = act_with
-        self.groups = [(params[c], np.flatnonzero(assignment == c)) for c in range(len(params))]
+    def __init__(self, policies: list[Policy], assignment: np.ndarray) -> None:
+        self.groups = [(policies[c], np.flatnonzero(assignment == c)) for c in range(len(policies))]
 
     def reset(self) -> None:
         pass
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         actions = None
-        for params, rows in self.groups:
+        for policy, rows in self.groups:
             if rows.size:
-                part = self.act_with(params, obs[rows])
+                part = policy(obs[rows])
                 if actions is None:
                     actions = np.zeros((len(obs), part.shape[1]), dtype=np.float32)
                 actions[rows] = part
@@ -46,7 +46,7 @@ class CandidateRollouts:
 
     Args:
         env: the environment (its arms are the voters' arms).
-        act_with: actions of given parameters for given observations.
+        policy_with: the deterministic policy of given parameters.
         seed: the run's seed (each round's episodes get seeds of their own from it).
         store: where every evaluation transition goes (nothing learns here: the paper reuses
             its check samples for training); None keeps nothing.
@@ -57,25 +57,25 @@ class CandidateRollouts:
     def __init__(
         self,
         env: ArmsEnv,
-        act_with: ActWith,
+        policy_with: PolicyWith,
         seed: int,
         store: ReplayBuffer | None = None,
         conditions: Callable[[int], Mapping[str, float] | None] | None = None,
     ) -> None:
         self.env = env
-        self.act_with = act_with
+        self.policy_with = policy_with
         self.seed = seed
         self.storing = StoreOnly(store) if store is not None else None
         self.conditions = conditions
 
     def __call__(self, candidates: dict[str, Params], plan: EvaluationPlan, round_: int) -> Scored:
         names = list(candidates)
-        params = [candidates[name] for name in names]
+        policies = [self.policy_with(candidates[name]) for name in names]
         returns: dict[str, list[list[float]]] = {n: [[] for _ in range(plan.voters)] for n in names}
         decisions = 0
         options = self.conditions(round_) if self.conditions is not None else None
         for j in range(plan.episodes):
-            policy = _AssignedPolicy(self.act_with, params, plan.candidate[j])
+            policy = _AssignedPolicy(policies, plan.candidate[j])
             seed = eval_seed(self.seed, round_, j)
             result = run_episode(self.env, policy, seed=seed, learning=self.storing,
                                  options=options)  # fmt: skip

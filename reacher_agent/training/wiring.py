@@ -73,7 +73,7 @@ def make_profiler(
             set_params=learner.load_profiled_parameters,
             rollouts=CandidateRollouts(
                 env,
-                learner.act_with,
+                learner.policy_with,
                 config.train.seed,
                 store=replay,
                 conditions=conditions.round if conditions is not None else None,
