@@ -275,12 +275,19 @@ def cloned_actor(learner, seed=0):
     y = torch.as_tensor(np.concatenate(actions), dtype=torch.float32)
     optimizer = torch.optim.Adam(learner.actor.parameters(), lr=1e-3)
     generator = torch.Generator().manual_seed(seed)
-    for _ in range(1000):
-        batch = torch.randint(0, len(x), (256,), generator=generator)
-        loss = ((learner.actor(learner.normalizer(x[batch])) - y[batch]) ** 2).mean()
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
+    threads = torch.get_num_threads()
+    # one thread: beside the other worker's test, two spinning OpenMP threads collapse (this
+    # fit took 93 s instead of 16 beside a training test)
+    torch.set_num_threads(1)
+    try:
+        for _ in range(1000):
+            batch = torch.randint(0, len(x), (256,), generator=generator)
+            loss = ((learner.actor(learner.normalizer(x[batch])) - y[batch]) ** 2).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+    finally:
+        torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")

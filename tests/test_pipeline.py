@@ -20,11 +20,12 @@ COMMON = [*PIPELINED, *PLAIN]
 
 def test_a_pipelined_run_gives_one_curve_per_seed_and_resumes_onto_it(tmp_path):
     train(tmp_path, "--run-id", "straight", "--episodes", "3", *COMMON)
-    train(tmp_path, "--run-id", "again", "--episodes", "3", *COMMON)
+    # a second run of the seed, stopped after 2 episodes and resumed: the same curve (its
+    # first two episodes are a run of their own, so this checks one curve per seed as well)
     train(tmp_path, "--run-id", "stopped", "--episodes", "2", *COMMON)
     train(tmp_path, "--run-id", "stopped", "--episodes", "3", "--resume", *COMMON)
     straight = curve(tmp_path / "straight")
-    assert curve(tmp_path / "again") == straight and curve(tmp_path / "stopped") == straight
+    assert curve(tmp_path / "stopped") == straight
     assert [r["episode"] for r in records(tmp_path / "straight", "profiling")] == [1, 2, 3]
     # the actions lag one update behind: a different curve from the same seed unpipelined
     train(tmp_path, "--run-id", "plain", "--episodes", "3", *PLAIN)

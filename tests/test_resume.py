@@ -112,12 +112,23 @@ def test_the_same_command_starts_continues_and_restarts_a_run(tmp_path):
     assert [r["episode"] for r in records(run)] == [1]
 
 
-def test_kill_9_at_random_moments_then_the_same_command_gives_the_uninterrupted_curve(tmp_path):
-    common = [*FAST, "--seed", "6", "--episodes", "6", "--set", "checkpoint.every_episodes=2",
-              "--rerun", "off"]  # fmt: skip
+KILLED = ["--seed", "6", "--set", "checkpoint.every_episodes=2"]  # the kill -9 tests' runs
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    """6 uninterrupted episodes of the kill -9 tests' runs, and how long the run took."""
+    folder = tmp_path_factory.mktemp("straight")
     started = time.monotonic()
-    train(tmp_path, "--run-id", "straight", *common)
-    whole = time.monotonic() - started  # start-up included
+    train(folder, "--run-id", "straight", "--episodes", "6", *KILLED)
+    return curve(folder / "straight"), time.monotonic() - started  # start-up included
+
+
+def test_kill_9_at_random_moments_then_the_same_command_gives_the_uninterrupted_curve(
+    tmp_path, straight
+):
+    common = [*FAST, *KILLED, "--episodes", "6", "--rerun", "off"]
+    uninterrupted, whole = straight
     command = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
                *common, "--resume", "auto"]  # fmt: skip
     moments = random.Random(27)
@@ -139,7 +150,7 @@ def test_kill_9_at_random_moments_then_the_same_command_gives_the_uninterrupted_
         assert proc.returncode == 0, stderr.decode()
         done = proc.returncode
     assert kills >= 1  # the first attempt, from nothing, cannot end before its moment
-    assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
+    assert curve(tmp_path / "killed") == uninterrupted
     assert [r["episode"] for r in records(tmp_path / "killed")] == list(range(1, 7))
 
 
@@ -159,9 +170,10 @@ def test_train_resume_auto_in_the_config_file_is_the_flag(tmp_path):
 
 
 def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
-    # with profiling every episode, so the profiler's state is carried over too
-    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1",
-              "--set", "profiling.every_episodes=1"]  # fmt: skip
+    # with profiling every episode (of one evaluation episode per candidate), so the
+    # profiler's state is carried over too
+    common = ["--seed", "5", "--set", "checkpoint.every_episodes=1", "--set",
+              "profiling.every_episodes=1", "--set", "profiling.eval_episodes=1"]  # fmt: skip
     train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
     train(tmp_path, "--run-id", "stopped", "--episodes", "2", *common)
     train(tmp_path, "--run-id", "stopped", "--episodes", "4", "--resume", *common)
@@ -175,12 +187,10 @@ def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
     assert decisions("stopped") == decisions("straight") and len(decisions("straight")) == 4
 
 
-def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):
-    common = ["--seed", "8", "--set", "checkpoint.every_episodes=2"]
-    train(tmp_path, "--run-id", "straight", "--episodes", "4", *common)
+def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path, straight):
     cmd = [
         str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
-        "--episodes", "4", *FAST, *common,
+        "--episodes", "4", *FAST, *KILLED,
     ]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     checkpoint = tmp_path / "killed" / "checkpoints" / "episode-000002"
@@ -190,8 +200,8 @@ def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert len(records(tmp_path / "killed")) <= 3  # killed before the end
-    train(tmp_path, "--run-id", "killed", "--episodes", "4", "--resume", *common)
-    assert curve(tmp_path / "killed") == curve(tmp_path / "straight")
+    train(tmp_path, "--run-id", "killed", "--episodes", "4", "--resume", *KILLED)
+    assert curve(tmp_path / "killed") == straight[0][:4]  # the uninterrupted run's first 4
 
 
 def test_a_run_killed_before_its_first_checkpoint_starts_over_on_resume(tmp_path):
