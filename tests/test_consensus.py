@@ -384,32 +384,25 @@ def test_after_a_full_restore_that_keeps_old_the_learner_state_is_the_one_of_the
     assert_same(live.state_dict(), twin.state_dict())
 
 
-def test_a_parameters_restore_keeps_the_targets_and_moments_that_went_on():
+@pytest.mark.parametrize(
+    ("scope", "restore", "rewinds"),
+    [
+        # the parameters alone: the targets and moments go on as they were
+        ("actor_critic", "parameters", {"actor", "critics"}),
+        # the actor in full: its target and moments too; the critics are not in scope
+        ("actor", "full", {"actor", "target_actor", "actor_optimizer"}),
+    ],
+)
+def test_a_round_that_keeps_old_rewinds_what_it_restores_and_nothing_else(scope, restore, rewinds):
     live = updated_learner(5)
-    profiler = profiler_of(live, "actor_critic", "parameters", ["old"])
+    profiler = profiler_of(live, scope, restore, ["old"])
     before = rewound(live)
     train(live, 9, seed=2)
     went_on = rewound(live)
     profiler.run_round(50)
     after = rewound(live)
-    assert_same(after["actor"], before["actor"])
-    assert_same(after["critics"], before["critics"])
-    assert_same(after["target_actor"], went_on["target_actor"])
-    assert_same(after["actor_optimizer"], went_on["actor_optimizer"])
-
-
-def test_a_full_restore_of_the_actor_rewinds_its_target_and_moments_and_leaves_the_critics():
-    live = updated_learner(5)
-    profiler = profiler_of(live, "actor", "full", ["old"])
-    before = rewound(live)
-    train(live, 9, seed=2)
-    went_on = rewound(live)
-    profiler.run_round(50)
-    after = rewound(live)
-    for part in ("actor", "target_actor", "actor_optimizer"):
-        assert_same(after[part], before[part], part)
-    for part in ("critics", "target_critics", "critic_optimizer"):
-        assert_same(after[part], went_on[part], part)
+    for part in after:
+        assert_same(after[part], (before if part in rewinds else went_on)[part], part)
 
 
 def test_a_full_mix_mixes_targets_and_moments_as_the_parameters():
