@@ -8,7 +8,7 @@ from test_learner import OBS, batch
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg import backprop
+from reacher_agent.ddpg import backprop, networks
 from reacher_agent.ddpg.learner import Learner, soft_update
 from reacher_agent.ddpg.networks import mlp
 
@@ -113,3 +113,25 @@ def test_whole_updates_are_autograds_bit_for_bit(algorithm, normalization):
         for i, state in mine[part]["state"].items():
             for name, tensor in state.items():
                 assert torch.equal(tensor, reference[part]["state"][i][name]), (part, i, name)
+
+
+def test_a_network_of_another_shape_is_refused_by_name():
+    backprop.check_mlp(mlp([5, 8, 8, 2]))  # Linear, ReLU, Linear, ReLU, Linear
+    for net in (
+        nn.Sequential(nn.Linear(5, 8), nn.Tanh(), nn.Linear(8, 2)),
+        nn.Sequential(nn.Linear(5, 8), nn.ReLU(), nn.LayerNorm(8), nn.Linear(8, 2)),
+        nn.Sequential(nn.Linear(5, 8), nn.ReLU()),
+    ):
+        with pytest.raises(ValueError, match="need Linear, ReLU, ..., Linear networks") as error:
+            backprop.check_mlp(net)
+        assert type(net[1]).__name__ in str(error.value)
+
+
+def test_a_learner_with_networks_of_another_shape_fails_when_it_is_built(monkeypatch):
+    def tanh_mlp(sizes):
+        return nn.Sequential(nn.Linear(sizes[0], 8), nn.Tanh(), nn.Linear(8, sizes[-1]))
+
+    monkeypatch.setattr(networks, "mlp", tanh_mlp)
+    with pytest.raises(ValueError, match="this one is Linear, Tanh, Linear"):
+        Learner(DDPGConfig(actor_hidden=[8], critic_hidden=[8]), OBS, 2,
+                np.ones(OBS, np.float32), torch.device("cpu"), seed=0)  # fmt: skip

@@ -27,7 +27,21 @@ _MEAN = 1  # torch's Reduction::Mean, as mse_loss_backward takes it
 _ONE = torch.ones(())  # d loss / d loss, the seed autograd's backward starts from
 
 
+def check_mlp(net: nn.Sequential) -> None:
+    """Refuses a network that is not ``Linear, ReLU, ..., Linear``: the walk below is written
+    for that shape alone, and would silently skip (or misread) any other layer."""
+    kinds = [type(m) for m in net]
+    if not (len(kinds) % 2 == 1 and all(k is nn.Linear for k in kinds[::2])
+            and all(k is nn.ReLU for k in kinds[1::2])):  # fmt: skip
+        names = ", ".join(k.__name__ for k in kinds)
+        raise ValueError(
+            f"the learner's hand-written gradients need Linear, ReLU, ..., Linear networks "
+            f"(reacher_agent.ddpg.networks.mlp); this one is {names}"
+        )
+
+
 def linears(net: nn.Sequential) -> list[nn.Linear]:
+    """``net``'s Linear layers (``net`` passed :func:`check_mlp` when the learner was built)."""
     return [m for m in net if isinstance(m, nn.Linear)]
 
 

@@ -77,6 +77,8 @@ class Learner:
             Critic(obs_dim, act_dim, config.critic_hidden).to(device)
             for _ in range(2 if self.td3 else 1)
         )
+        for net in (self.actor.net, *(critic.net for critic in self.critics)):
+            backprop.check_mlp(net)  # the update's gradients are written for mlp()'s shape
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
         # the soft updates' parameters, listed once (Module.parameters() walks the modules
