@@ -85,6 +85,17 @@ def mse_grad(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return torch.ops.aten.mse_loss_backward(_ONE, prediction, target, _MEAN).unsqueeze(-1)
 
 
+def mse_loss(prediction: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``mse_loss(prediction, target)`` and its gradient at the network's output (one place
+    for both: a change of loss is one edit)."""
+    return nn.functional.mse_loss(prediction, target), mse_grad(prediction, target)
+
+
+def negative_mean(values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``-values.mean()`` and its gradient at the network's output."""
+    return -values.mean(), negative_mean_grad(values)
+
+
 def negative_mean_grad(values: torch.Tensor) -> torch.Tensor:
     """``d (-values.mean()) / d values`` for ``[batch]`` values, as the ``[batch, 1]`` gradient
     at a network's single output: ``-1 / batch`` everywhere."""

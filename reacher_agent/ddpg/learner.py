@@ -123,12 +123,14 @@ class Learner:
         q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
 
         # critic_loss = mse(Q(obs, action), q_target), summed over the critics; its gradient
-        q_values = []
+        q_values, critic_losses = [], []
         for critic in self.critics:
             outputs = backprop.forward(critic.net, torch.cat([obs, action], dim=-1))
             q_values.append(outputs[-1].squeeze(-1))
-            backprop.backward(critic.net, outputs, backprop.mse_grad(q_values[-1], q_target))
-        critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
+            loss, grad = backprop.mse_loss(q_values[-1], q_target)
+            backprop.backward(critic.net, outputs, grad)
+            critic_losses.append(loss)
+        critic_loss = sum(critic_losses)
         self.critic_optimizer.step()
         self.updates += 1
 
@@ -141,16 +143,14 @@ class Learner:
             new_action = torch.tanh(actor_outputs[-1])
             critic = self.critics[0]
             outputs = backprop.forward(critic.net, torch.cat([obs, new_action], dim=-1))
-            q = outputs[-1].squeeze(-1)
-            grad = backprop.backward(
-                critic.net, outputs, backprop.negative_mean_grad(q), weights=False, inputs=True
-            )
+            actor_loss, grad = backprop.negative_mean(outputs[-1].squeeze(-1))
+            grad = backprop.backward(critic.net, outputs, grad, weights=False, inputs=True)
             assert grad is not None
             grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
             backprop.backward(self.actor.net, actor_outputs, grad)
             self.actor_optimizer.step()
             soft_update(self.soft_targets, self.soft_sources, cfg.tau)
-            metrics["actor_loss"] = (-q.mean()).item()
+            metrics["actor_loss"] = actor_loss.item()
         return metrics
 
     # -- what reward profiling and checkpoints see -------------------------------------------
