@@ -72,8 +72,9 @@ class FusedAdam:
         )
 
     def moments(self) -> dict[str, torch.Tensor]:
-        """The state a step carries on, as copies: ``"<parameter index>.step"``, ``.exp_avg``
-        and ``.exp_avg_sq``; before the first step, the zeros that step would start from."""
+        """The state a step carries on: ``"<parameter index>.step"``, ``.exp_avg`` and
+        ``.exp_avg_sq`` (live tensors, as :meth:`state_dict` hands them out); before the first
+        step, the zeros that step would start from."""
         out = {}
         for i, p in enumerate(self.params):
             state = self.state.get(i) or {
@@ -81,7 +82,7 @@ class FusedAdam:
                 "exp_avg": torch.zeros_like(p),
                 "exp_avg_sq": torch.zeros_like(p),
             }
-            out |= {f"{i}.{key}": tensor.clone() for key, tensor in state.items()}
+            out |= {f"{i}.{key}": tensor for key, tensor in state.items()}
         return out
 
     def load_moments(self, moments: dict[str, torch.Tensor]) -> None:
