@@ -8,7 +8,7 @@
 # - machine (each CPU's fastest paths): they differ;
 # - the code paths of 2026-12-16 (MKL_CBWR=AVX2,STRICT, torch's AVX2 kernels): the same on the
 #   two Intel CPUs, not on AMD (MKL takes no Intel branch there);
-# - with --golden, the golden-curve test (tests/test_cli.py) runs reacher-train on each
+# - with --golden, the golden-curve test (tests/test_reproducibility.py) runs reacher-train on each
 #   emulated CPU too (about 10-20 minutes each).
 #
 #   scripts/cpu_paths_check.sh [--golden] [ddpg|td3]      # 1-3 minutes per emulated probe
@@ -39,6 +39,6 @@ if $golden; then
   for cpu in EPYC-Rome Haswell; do
     echo "== the golden-curve test on an emulated $cpu"
     quiet env REACHER_TEST_LAUNCHER="qemu-x86_64 -cpu $cpu" "$PY" -m pytest -n 0 -q \
-      -p no:cacheprovider tests/test_cli.py -k same_seed_gives_the_recorded_curve
+      -p no:cacheprovider tests/test_reproducibility.py -k same_seed_gives_the_recorded_curve
   done
 fi
