@@ -18,6 +18,17 @@ from typing import Any
 
 import torch
 
+_MOMENTS = ("step", "exp_avg", "exp_avg_sq")  # a parameter's state, as torch.optim.Adam keeps it
+
+
+def _zero_state(p: torch.nn.Parameter) -> dict[str, torch.Tensor]:
+    """The state a parameter's first step starts from (a float32 step count, as torch's)."""
+    return {
+        "step": torch.zeros((), dtype=torch.float32, device=p.device),
+        "exp_avg": torch.zeros_like(p, memory_format=torch.preserve_format),
+        "exp_avg_sq": torch.zeros_like(p, memory_format=torch.preserve_format),
+    }
+
 
 class FusedAdam:
     """Adam (no weight decay, no AMSGrad) over ``params``, by torch's fused kernel. Each step
@@ -44,12 +55,7 @@ class FusedAdam:
     @torch.no_grad()
     def step(self) -> None:
         if not self.state:
-            for i, p in enumerate(self.params):
-                self.state[i] = {
-                    "step": torch.zeros((), dtype=torch.float32, device=p.device),
-                    "exp_avg": torch.zeros_like(p, memory_format=torch.preserve_format),
-                    "exp_avg_sq": torch.zeros_like(p, memory_format=torch.preserve_format),
-                }
+            self.state = {i: _zero_state(p) for i, p in enumerate(self.params)}
         states = [self.state[i] for i in range(len(self.params))]
         steps = [s["step"] for s in states]
         torch._foreach_add_(steps, 1)
@@ -77,18 +83,13 @@ class FusedAdam:
         step, the zeros that step would start from."""
         out = {}
         for i, p in enumerate(self.params):
-            state = self.state.get(i) or {
-                "step": torch.zeros((), dtype=torch.float32, device=p.device),
-                "exp_avg": torch.zeros_like(p),
-                "exp_avg_sq": torch.zeros_like(p),
-            }
+            state = self.state.get(i) or _zero_state(p)
             out |= {f"{i}.{key}": tensor for key, tensor in state.items()}
         return out
 
     def load_moments(self, moments: dict[str, torch.Tensor]) -> None:
         """Go on from :meth:`moments`' state (copied: later steps leave ``moments`` alone)."""
-        expected = {f"{i}.{key}" for i in range(len(self.params))
-                    for key in ("step", "exp_avg", "exp_avg_sq")}  # fmt: skip
+        expected = {f"{i}.{key}" for i in range(len(self.params)) for key in _MOMENTS}
         if moments.keys() != expected:
             raise ValueError(
                 f"the moments hold {sorted(moments)[:3]}..., this optimizer needs "
@@ -100,10 +101,9 @@ class FusedAdam:
                     f"the moments of parameter {i} do not fit its shape {list(p.shape)}"
                 )
         self.state = {
-            i: {key: moments[f"{i}.{key}"].detach().clone()
-                for key in ("step", "exp_avg", "exp_avg_sq")}
+            i: {key: moments[f"{i}.{key}"].detach().clone() for key in _MOMENTS}
             for i in range(len(self.params))
-        }  # fmt: skip
+        }
 
     def state_dict(self) -> dict[str, Any]:
         """``torch.optim.Adam(fused=True)``'s state dict (live tensors, as there)."""
