@@ -8,6 +8,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_learner import OBS, batch
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.consensus import (
@@ -22,7 +23,6 @@ from reacher_agent.consensus import (
     vote,
 )
 from reacher_agent.ddpg.learner import Learner
-from reacher_agent.ddpg.replay import Batch
 
 # -- voting ---------------------------------------------------------------------------------
 
@@ -305,18 +305,14 @@ def test_an_old_margin_keeps_old_only_when_it_is_that_much_better():
 
 def updated_learner(steps, algorithm="ddpg", seed=0):
     config = DDPGConfig(algorithm=algorithm, actor_hidden=[8], critic_hidden=[8], policy_delay=2)
-    live = Learner(config, 5, 2, np.ones(5, dtype=np.float32), torch.device("cpu"), seed=0)
+    live = Learner(config, OBS, 2, np.ones(OBS, dtype=np.float32), torch.device("cpu"), seed=0)
     train(live, steps, seed)
     return live
 
 
 def train(live, steps, seed):
-    rng = np.random.default_rng(seed)
-    f = np.float32
-    for _ in range(steps):
-        obs, next_obs = rng.standard_normal((2, 16, 5)).astype(f)
-        action, reward = rng.uniform(-1, 1, (16, 2)).astype(f), rng.uniform(0, 0.1, 16).astype(f)
-        live.update(Batch(obs, action, reward, next_obs, np.zeros(16, f)))
+    for i in range(steps):
+        live.update(batch(16, seed=1000 * seed + i))  # test_learner's random transitions
 
 
 def rewound(live):
