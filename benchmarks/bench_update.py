@@ -15,6 +15,9 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 - ``sample + update``: what ``StoreAndLearn`` does per gradient step: a batch drawn from a
   filled replay buffer, then ``Learner.update``;
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
+- ``update, autograd``: the same update with its gradients taken by ``loss.backward()``
+  (``tests/test_backprop.py``'s ``autograd_update``, the same bits): what the hand-written
+  gradients save;
 - ``update, torch.optim``: the same with ``torch.optim.Adam(fused=True)`` in place of the
   learner's ``FusedAdam`` (the same kernel and bits; what torch.optim's wrapper costs);
 - ``explicit``: (DDPG) the update's gradients alone, taken as the learner takes them
@@ -38,6 +41,7 @@ import itertools
 import statistics
 import sys
 import time
+from pathlib import Path
 
 from reacher_agent.training import cpu_paths
 
@@ -47,6 +51,9 @@ if __name__ == "__main__":  # the program chooses the code paths, before torch l
 
 import numpy as np
 import torch
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
+from test_backprop import autograd_update  # the update by autograd, as the tests check it
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner, ReplayBuffer, backprop
@@ -134,6 +141,7 @@ def main() -> None:
                          rng.random(n).astype(np.float32) * 0.1, obs,
                          np.zeros(n, dtype=np.float32))  # fmt: skip
     batch = replay.sample(cfg.batch_size, rng)
+    by_autograd = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     with_torch_optim = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     with_torch_optim.actor_optimizer = torch.optim.Adam(
         with_torch_optim.actor.parameters(), lr=cfg.actor_lr, fused=True
@@ -159,6 +167,7 @@ def main() -> None:
     cases = {
         "sample + update": lambda: learner.update(replay.sample(cfg.batch_size, rng)),
         "update": lambda: learner.update(batch),
+        "update, autograd": lambda: autograd_update(by_autograd, batch),
         "update, torch.optim": lambda: with_torch_optim.update(batch),
         **({} if cfg.algorithm == "td3" else
            {"explicit": lambda: explicit_gradients(learner, batch, cfg)}),
@@ -182,6 +191,7 @@ def main() -> None:
         print(f"{threads} thread{'s' if threads > 1 else ''}: " + ", ".join(
             f"{name} {ms * 1e3:.2f} ms" for name, ms in medians.items())
             + f"; update / floor {medians['update'] / medians['GEMM floor']:.2f}x"
+            + f", autograd / update {medians['update, autograd'] / medians['update']:.2f}x"
             + (f", update / explicit {medians['update'] / medians['explicit']:.2f}x, "
                f"explicit / floor {medians['explicit'] / medians['GEMM floor']:.2f}x"
                if "explicit" in medians else "")
