@@ -23,7 +23,7 @@ def autograd_update(self, b):
     with torch.no_grad():
         next_action = self.target_actor(next_obs)
         if self.td3:
-            noise = torch.randn(next_action.shape, generator=self.generator)
+            noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
             noise = (noise * cfg.target_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
             next_action = (next_action + noise).clamp(-1.0, 1.0)
         next_q = self.target_critics[0](next_obs, next_action)
@@ -93,26 +93,42 @@ def test_the_loss_gradients_are_autograds():
     assert torch.equal(backprop.tanh_grad(q.detach(), torch.tanh(z).detach()), z.grad)
 
 
+CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here")
+
+
+@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=CUDA)])
 @pytest.mark.parametrize("normalization", ["fixed", "running"])
 @pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
-def test_whole_updates_are_autograds_bit_for_bit(algorithm, normalization):
+def test_whole_updates_are_autograds_bit_for_bit(algorithm, normalization, device):
+    """On the CPU the same bits; on CUDA within float32 rounding (cuBLAS chooses its kernels
+    by heuristics, which no test here has seen)."""
     config = DDPGConfig(algorithm=algorithm, obs_normalization=normalization,
                         actor_hidden=[32, 24], critic_hidden=[32, 24])  # fmt: skip
     scale = np.full(OBS, 2.0, dtype=np.float32)
-    ours, theirs = (Learner(config, OBS, 2, scale, torch.device("cpu"), seed=0) for _ in "ab")
+    ours, theirs = (Learner(config, OBS, 2, scale, torch.device(device), seed=0) for _ in "ab")
+
+    def same(a, b, what):
+        if device == "cpu":
+            assert a == b if isinstance(a, dict) else torch.equal(a, b), what
+        elif isinstance(a, dict):
+            assert a.keys() == b.keys() and np.allclose(list(a.values()), list(b.values()),
+                                                        rtol=1e-4, atol=1e-6), what  # fmt: skip
+        else:
+            torch.testing.assert_close(a, b, msg=str(what))
+
     for i in range(40):
         b = batch(seed=i, terminated=float(i % 7 == 0))
         ours.observe(b.obs)
         theirs.observe(b.obs)
-        assert ours.update(b) == autograd_update(theirs, b)
+        same(ours.update(b), autograd_update(theirs, b), ("metrics", i))
     mine, reference = ours.state_dict(), theirs.state_dict()
     for part in ("actor", "critics", "target_actor", "target_critics"):
         for name, tensor in mine[part].items():
-            assert torch.equal(tensor, reference[part][name]), (part, name)
+            same(tensor, reference[part][name], (part, name))
     for part in ("actor_optimizer", "critic_optimizer"):
         for i, state in mine[part]["state"].items():
             for name, tensor in state.items():
-                assert torch.equal(tensor, reference[part]["state"][i][name]), (part, i, name)
+                same(tensor, reference[part]["state"][i][name], (part, i, name))
 
 
 def test_a_network_of_another_shape_is_refused_by_name():
