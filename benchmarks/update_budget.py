@@ -15,7 +15,9 @@ profiling every 50 episodes). Each trial, in ``--results/<setting>_seed-<seed>/`
    (``checkpoint.every_episodes=5``, ``checkpoint.keep_models=true``), on ``--threads`` torch
    threads, ``--workers`` trials side by side;
 2. ``reacher-eval`` of the model it deployed (``Reacher.onnx``, after its final round), 5
-   episodes on reacher-eval's default seeds: the final policy's score;
+   episodes on reacher-eval's default seeds: the final policy's score; and of the policy the
+   run ended with (its kept model), the last policy's score, which the final round weighed
+   against the last accepted one (issue 40);
 3. the same run resumed with ``train.stop_when_solved=false`` for ``--after`` more episodes:
    the worst drop after solving;
 4. ``reacher-select --dry-run --every 5 --episodes 2``: the kept models' deterministic scores,
@@ -91,12 +93,10 @@ def trial(results: Path, setting: str, seed: int, args: argparse.Namespace) -> d
         run(command(BIN / "reacher-train", *common, "--seed", seed, "--episodes", args.budget,
                     "--resume", "auto"), log)  # fmt: skip
         records = read_records(folder / "metrics.jsonl")
-        deployed = run(command(BIN / "reacher-eval", folder / "Reacher.onnx", "--episodes", 5),
-                       log)  # fmt: skip
         first.write_text(json.dumps({
             "solved": next((r for r in records if r["event"] == "solved"), None),
             "final": next((r for r in records if r["event"] == "final"), None),
-            "final_eval": float(deployed.stdout.strip().splitlines()[-1].rsplit(":", 1)[1]),
+            "final_eval": score(folder / "Reacher.onnx", log),
             "last_episode": [r for r in records if r["event"] == "episode"][-1]["episode"],
         }))  # fmt: skip
     phase = json.loads(first.read_text())
@@ -121,6 +121,7 @@ def trial(results: Path, setting: str, seed: int, args: argparse.Namespace) -> d
         "first_deterministic_30": next((e for e, s in sorted(kept) if s >= 30.0), None),
         "kept_scores": kept,
         "final_eval": final_eval,
+        "last_eval": last_policy_score(folder, last_episode, log),
         "final_round": None if final is None else {
             "winner": final["winner"], "winner_episode": final["winner_episode"],
             "candidates": [{k: c[k] for k in ("name", "episode", "score")}
@@ -134,6 +135,18 @@ def trial(results: Path, setting: str, seed: int, args: argparse.Namespace) -> d
     }  # fmt: skip
     summary.write_text(json.dumps(out, indent=1) + "\n")
     return out
+
+
+def score(model: Path, log: Path) -> float:
+    """``reacher-eval``'s score of an ONNX model: 5 episodes on its default seeds."""
+    out = run(command(BIN / "reacher-eval", model, "--episodes", 5), log).stdout
+    return float(out.strip().splitlines()[-1].rsplit(":", 1)[1])
+
+
+def last_policy_score(folder: Path, last_episode: int, log: Path) -> float:
+    """The score of the policy the run ended with at phase 1 (its model, kept as
+    ``Reacher/Reacher-episode-<episode>.onnx``), beside the one it deployed (issue 40)."""
+    return score(folder / "Reacher" / f"Reacher-episode-{last_episode:06d}.onnx", log)
 
 
 def after_solving(scores: list[float], solved: int | None) -> dict:
@@ -150,9 +163,9 @@ def after_solving(scores: list[float], solved: int | None) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| setting | seeds | solved episode | wall clock to solve (min) | first "
-             "deterministic >= 30 | final policy | worst drop after solving |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| setting | seeds | solved episode | the trial's own wall clock to solve (min) | first "
+             "deterministic >= 30 | final policy | last policy | worst drop after solving |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     by_setting: dict[str, list[dict]] = {}
     for r in rows:
         by_setting.setdefault(r["setting"], []).append(r)
@@ -173,6 +186,7 @@ def table(rows: list[dict]) -> str:
             f"{cell([r['solved_episode'] for r in rs], 0)} | {cell(wall, 1)} | "
             f"{cell([r['first_deterministic_30'] for r in rs], 0)} | "
             f"{cell([r['final_eval'] for r in rs], 2)} | "
+            f"{cell([r.get('last_eval') for r in rs], 2)} | "
             f"{cell([r['worst_drop_after_solving'] for r in rs], 2)} |"
         )
     return "\n".join(lines)
@@ -200,7 +214,15 @@ def main() -> None:
                 r = future.result()
                 print(f"{s} seed {seed}: solved at {r['solved_episode']}, final policy "
                       f"{r['final_eval']:.2f}", flush=True)  # fmt: skip
-    rows = [json.loads(p.read_text()) for p in sorted(args.results.glob("*/trial.json"))]
+    rows = []
+    for path in sorted(args.results.glob("*/trial.json")):
+        row = json.loads(path.read_text())
+        if "last_eval" not in row:  # trials made before the figure was recorded
+            phase = json.loads((path.parent / "until-solved.json").read_text())
+            row["last_eval"] = last_policy_score(path.parent, phase["last_episode"],
+                                                 path.parent / "study.log")  # fmt: skip
+            path.write_text(json.dumps(row, indent=1) + "\n")
+        rows.append(row)
     print(table(rows))
     if args.keep is not None:
         for r in rows:
