@@ -163,7 +163,7 @@ def after_solving(scores: list[float], solved: int | None) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| setting | seeds | solved episode | the trial's own wall clock to solve (min) | first "
+    lines = ["| setting | seeds | solved episode | the trial's wall clock to solve (min) | first "
              "deterministic >= 30 | final policy | last policy | worst drop after solving |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     by_setting: dict[str, list[dict]] = {}

@@ -251,6 +251,8 @@ def test_a_run_folder_is_held_by_one_process_for_its_whole_life(tmp_path):
         deadline = time.time() + 240
         while not checkpoint.exists() and time.time() < deadline:
             time.sleep(0.05)
+        # paused, it still holds the folder's flock and leaves the cores to the commands below
+        first.send_signal(signal.SIGSTOP)
         for extra in ([], ["--resume"], ["--force"]):
             second = train(tmp_path, "--run-id", "same", "--episodes", "50", *extra, check=False)
             assert second.returncode == 2, second.stderr
