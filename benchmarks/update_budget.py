@@ -162,8 +162,18 @@ def after_solving(scores: list[float], solved: int | None) -> dict:
     }
 
 
-def table(rows: list[dict]) -> str:
-    lines = ["| setting | seeds | solved episode | the trial's wall clock to solve (min) | first "
+def estimated_minutes(solved: int | None, episode_s: float | None, round_s: float) -> float | None:
+    """Wall clock to solve on a quiet machine: the solved episode times a learning episode
+    (``bench_update_budget.py``'s figure for the setting), plus the profiling rounds before it
+    and the final round. The trials' own clocks ran side by side and paused, so they say
+    nothing of it; their curves do not depend on the load."""
+    if solved is None or episode_s is None:
+        return None
+    return (solved * episode_s + (solved // 50 + 1) * round_s) / 60
+
+
+def table(rows: list[dict], episode_s: dict[str, float], round_s: float) -> str:
+    lines = ["| setting | seeds | solved episode | wall clock to solve, estimated (min) | first "
              "deterministic >= 30 | final policy | last policy | worst drop after solving |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     by_setting: dict[str, list[dict]] = {}
@@ -179,7 +189,7 @@ def table(rows: list[dict]) -> str:
 
     for setting, rs in by_setting.items():
         rs.sort(key=lambda r: r["seed"])
-        wall = [None if r["wall_time_to_solve"] is None else r["wall_time_to_solve"] / 60
+        wall = [estimated_minutes(r["solved_episode"], episode_s.get(setting), round_s)
                 for r in rs]  # fmt: skip
         lines.append(
             f"| {setting} | {','.join(str(r['seed']) for r in rs)} | "
@@ -202,6 +212,12 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=300, help="episodes if never solved")
     parser.add_argument("--after", type=int, default=40, help="episodes after solving")
     parser.add_argument("--set", action="append", default=[], help="more config values")
+    parser.add_argument("--episode-seconds", nargs="*", default=[], metavar="SETTING=S",
+                        help="a quiet learning episode of each setting (bench_update_budget.py), "
+                             "for the estimated wall clock to solve")  # fmt: skip
+    parser.add_argument(
+        "--round-seconds", type=float, default=13.3, help="a quiet profiling round (bench_round.py)"
+    )
     parser.add_argument("--summary-only", action="store_true")
     parser.add_argument("--keep", type=Path, help="copy the finished trials' records here")
     args = parser.parse_args()
@@ -223,7 +239,8 @@ def main() -> None:
                                                  path.parent / "study.log")  # fmt: skip
             path.write_text(json.dumps(row, indent=1) + "\n")
         rows.append(row)
-    print(table(rows))
+    episode_s = {k: float(v) for k, v in (x.split("=", 1) for x in args.episode_seconds)}
+    print(table(rows, episode_s, args.round_seconds))
     if args.keep is not None:
         for r in rows:
             source = args.results / f"{r['setting']}_seed-{r['seed']}"
