@@ -5,6 +5,7 @@ against a checkout of an earlier commit, side by side in one run (issue 23).
     python benchmarks/bench_pipeline.py --baseline 0185361 --busy     # beside one busy process
     python benchmarks/bench_pipeline.py --episodes 4 --rounds 1       # quicker
     python benchmarks/bench_pipeline.py --baseline 0185361 --only baseline direct --rounds 4
+    python benchmarks/bench_pipeline.py --only build "build, pipelined" --set ddpg.update_every=4
 
 Each setting is a default ``reacher-train`` run of ``--episodes`` episodes (the stand-in, the
 default config, Rerun off), started in turn, ``--rounds`` times (so that drift on a shared
@@ -17,9 +18,10 @@ machine cancels):
 - ``build`` and ``build, pipelined``: through the stand-in build and mlagents-envs (a process
   for the build, one for the client when pipelined).
 
-It prints the median wall time of a learning episode (every episode after the first, the
-warm-up) of each, and the ratios the issue names. ``--busy`` runs ``python -c 'while True:
-pass'`` beside all of them.
+``--set`` passes config values to this checkout's runs (not the baseline's), e.g. another
+update schedule. It prints the median wall time of a learning episode (every episode after the
+first, the warm-up) of each, and the ratios the issue names. ``--busy`` runs ``python -c 'while
+True: pass'`` beside all of them.
 """
 
 from __future__ import annotations
@@ -60,7 +62,15 @@ def main() -> None:
     parser.add_argument(
         "--only", nargs="+", metavar="SETTING", help="these settings only, e.g. baseline direct"
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a config value for this checkout's runs, as reacher-train --set",
+    )
     args = parser.parse_args()
+    ours = [x for kv in args.set for x in ("--set", kv)]
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         build = str(install(tmp / "build"))
@@ -73,10 +83,10 @@ def main() -> None:
                             args.baseline], check=True, capture_output=True)  # fmt: skip
             settings["baseline"] = (baseline, [])
         settings |= {
-            "direct": (ROOT, unpipelined),
-            "direct, pipelined": (ROOT, pipelined),
-            "build": (ROOT, ["--unity-binary", build, *unpipelined]),
-            "build, pipelined": (ROOT, ["--unity-binary", build, *pipelined]),
+            "direct": (ROOT, [*unpipelined, *ours]),
+            "direct, pipelined": (ROOT, [*pipelined, *ours]),
+            "build": (ROOT, ["--unity-binary", build, *unpipelined, *ours]),
+            "build, pipelined": (ROOT, ["--unity-binary", build, *pipelined, *ours]),
         }
         if args.only:
             unknown = set(args.only) - set(settings)
@@ -97,6 +107,7 @@ def main() -> None:
                                 str(tmp / "baseline")], check=False)  # fmt: skip
     median = {name: statistics.median(v) for name, v in times.items()}
     print(f"{args.episodes}-episode default runs x {args.rounds}"
+          + (f" ({' '.join(args.set)})" if args.set else "")
           + (", beside one busy process" if args.busy else "")
           + ": median learning episode (s)")  # fmt: skip
     for name, value in median.items():
