@@ -43,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.sweeps.study import trailing_mean
+from reacher_agent.sweeps.curves import trailing_mean
 
 BIN = Path(sys.executable).parent
 SETTING = re.compile(r"^(?P<every>\d+)x(?P<steps>\d+)(?:-b(?P<batch>\d+))?$")

@@ -8,18 +8,17 @@ import numpy as np
 import pytest
 from helpers import BIN
 
-from reacher_agent.sweeps.report import format_seeds, format_table
-from reacher_agent.sweeps.study import (
+from reacher_agent.sweeps.curves import (
     after_reaching,
+    dips_by_winner,
     first_reaching,
-    paired,
-    round_decisions,
+    round_dips,
     rounds_to_95,
     solved_episode,
-    summarize,
     trailing_mean,
-    unfinished_trials,
 )
+from reacher_agent.sweeps.report import format_seeds, format_table
+from reacher_agent.sweeps.study import paired, round_decisions, summarize, unfinished_trials
 
 
 def test_trailing_and_solved_follow_the_definitions():
@@ -38,7 +37,27 @@ def test_after_reaching_counts_the_worst_drop_and_the_episodes_below():
     assert after["episodes_below"] == 5
     # the trailing 10-episode mean falls from 35 to 27.5 (five of its ten at 20)
     assert after["worst_drop"] == pytest.approx(7.5)
-    assert after_reaching(np.full(30, 10.0)) == {"worst_drop": None, "episodes_below": None}
+    # the trailing mean is below 30 where it holds four or five of the 20s (29.0 ending at
+    # episode 24, 27.5-28.0 at 25-30) or four beside six 36s (29.6 at 31): 8 episodes
+    assert after["episodes_below_trailing"] == 8
+    assert after_reaching(np.full(30, 10.0)) == {"worst_drop": None, "episodes_below": None,
+                                                 "episodes_below_trailing": None}  # fmt: skip
+
+
+def test_the_dip_after_a_round_is_the_next_episode_against_the_five_before():
+    scores = np.r_[np.full(50, 30.0), [10.0], np.full(49, 36.0), [35.0], np.full(9, 36.0)]
+    # the round at 110 has no episode after it
+    rounds = [{"episode": 50, "winner": "old"}, {"episode": 100, "winner": "mix"},
+              {"episode": 110, "winner": "new"}]  # fmt: skip
+    dips = round_dips(scores, rounds, every=50)
+    assert dips == [("old", pytest.approx(20.0)), ("mix", pytest.approx(1.0))]
+    assert dips_by_winner([*dips, ("old", 4.0)]) == {
+        "mix": {"n": 1, "mean": pytest.approx(1.0), "max": pytest.approx(1.0)},
+        "old": {"n": 2, "mean": pytest.approx(12.0), "max": pytest.approx(20.0)},
+    }
+    # without rounds (vanilla) the curve is read at the rounds' schedule
+    assert round_dips(scores, [], every=50) == [("none", pytest.approx(20.0)),
+                                                ("none", pytest.approx(1.0))]  # fmt: skip
 
 
 def round_(winner, **means):

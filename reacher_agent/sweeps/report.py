@@ -31,6 +31,12 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             f"{_fmt(row['worst_drop'], 2)}  episodes below 30 after {row['episodes_below']}  "
             f"final policy {_fmt(row['final_eval'], 2)}"
         )
+        dips = ", ".join(f"{w} {d['mean']:.2f} (max {d['max']:.1f}, {d['n']})"
+                         for w, d in row["dips"].items())  # fmt: skip
+        lines.append(
+            f"    episodes below 30 after, of the trailing mean {row['episodes_below_trailing']};"
+            f"  after a round, the next episode against the 5 before: {dips or '-'}"
+        )
         lines.append(
             f"    rounds: winners {row['winners']}, old or mix replaced a worse new "
             f"{row['replaced_worse_new']} times (margin mean "

@@ -12,7 +12,9 @@ Per group of runs (one setting over seeds):
   half of the budget) / (the same for the baseline), in percent; within-run std: the std of the
   episode score over the second half, mean over seeds;
 - after the trailing 10-episode mean first reaches the solved score: its worst drop (from its
-  best so far), and how many episodes scored below the solved score;
+  best so far), and how many episodes scored below the solved score (raw scores) and at how
+  many the trailing mean was below it;
+- the dip after a round, by its winner: the first episode after it against the 5 before;
 - the final policy's deterministic return (``reacher-eval`` of the last checkpoint, recorded by
   the sweep in ``trial.json``);
 - the rounds: winners, how often ``old`` or ``mix`` replaced a worse ``new``, by how much;
@@ -39,6 +41,14 @@ from scipy import stats
 
 from reacher_agent.config import Config, build_config, read_yaml
 from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.sweeps.curves import (
+    after_reaching,
+    dips_by_winner,
+    first_reaching,
+    round_dips,
+    rounds_to_95,
+    solved_episode,
+)
 from reacher_agent.training.folder import RunPaths
 
 SEED_KEY = "train.seed"
@@ -115,44 +125,6 @@ def paths_key(host: dict[str, Any]) -> tuple[Any, ...]:
         None if host.get("products_repeat_for_any_thread_count") else host.get("torch_threads")
     )
     return (*key, host.get("cpu_model"), threads)
-
-
-def trailing_mean(scores: np.ndarray, window: int = 10) -> np.ndarray:
-    """Element i is the mean of episodes i+1 .. i+window (so episode i+window ends it)."""
-    return np.convolve(scores, np.ones(window) / window, mode="valid")
-
-
-def solved_episode(scores: np.ndarray, window: int = 100, target: float = 30.0) -> int | None:
-    for e in range(window, len(scores) + 1):
-        if scores[e - window : e].mean() >= target:
-            return e
-    return None
-
-
-def first_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -> int | None:
-    """The episode at which the trailing ``window``-episode mean first reaches ``target``."""
-    smooth = trailing_mean(scores, window)
-    hits = np.flatnonzero(smooth >= target)
-    return int(hits[0]) + window if hits.size else None
-
-
-def rounds_to_95(scores: np.ndarray, every: int) -> float | None:
-    if len(scores) < 10:
-        return None
-    smooth = trailing_mean(scores)
-    first = int(np.argmax(smooth >= 0.95 * smooth.max())) + 10  # episode number
-    return first / every
-
-
-def after_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -> dict:
-    """Once the trailing mean first reaches ``target``: its worst drop from its best so far,
-    and the episodes that scored below ``target`` (None, None if it never does)."""
-    reached = first_reaching(scores, target, window)
-    if reached is None:
-        return {"worst_drop": None, "episodes_below": None}
-    smooth = trailing_mean(scores, window)[reached - window :]
-    drop = float((np.maximum.accumulate(smooth) - smooth).max())
-    return {"worst_drop": drop, "episodes_below": int((scores[reached:] < target).sum())}
 
 
 def candidate_means(record: Mapping[str, Any]) -> dict[str, float]:
@@ -253,6 +225,10 @@ def summarize_groups(
             "within_run_std": float(np.mean([sample_std(r.scores[half:]) for r in runs])),
             "worst_drop": [a["worst_drop"] for a in afters],
             "episodes_below": [a["episodes_below"] for a in afters],
+            "episodes_below_trailing": [a["episodes_below_trailing"] for a in afters],
+            "dips": dips_by_winner(
+                [d for r in runs for d in round_dips(r.scores, r.rounds, every)]
+            ),
             "final_eval": [r.final_eval for r in runs],
             "round_winners": [[f"{x['episode']}:{x['winner']}" for x in r.rounds] for r in runs],
             "round_scores": [[_round_scores(x) for x in r.rounds] for r in runs],
@@ -286,7 +262,8 @@ def _round(value: float | None) -> float | None:
 def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, dict[str, Any]]:
     """Paired differences (run minus baseline, the same seed) of the final return, the episode
     at which the run was solved, the worst drop after reaching the solved score and the
-    episodes below it, and the final policy's return."""
+    episodes below it (raw scores, and the trailing mean), the mean dip after a round
+    (:func:`round_dips`), and the final policy's return."""
     by_seed = {r.seed: r for r in base}
     pairs = [(r, by_seed[r.seed]) for r in runs if r.seed in by_seed]
 
@@ -303,11 +280,19 @@ def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, d
     def below(r: RunRecord) -> float | None:
         return after_reaching(r.scores, r.config.train.solved_score)["episodes_below"]
 
+    def below_trailing(r: RunRecord) -> float | None:
+        return after_reaching(r.scores, r.config.train.solved_score)["episodes_below_trailing"]
+
+    def dip(r: RunRecord) -> float | None:
+        dips = round_dips(r.scores, r.rounds, r.config.profiling.every_episodes)
+        return float(np.mean([d for _, d in dips])) if dips else None
+
     def difference(metric, a: RunRecord, b: RunRecord) -> float | None:
         x, y = metric(a), metric(b)
         return None if x is None or y is None else x - y
 
     metrics = {"final": final, "solved": solved, "worst_drop": drop, "episodes_below": below,
+               "episodes_below_trailing": below_trailing, "dip_after_round": dip,
                "final_eval": lambda r: r.final_eval}  # fmt: skip
     return {name: paired([difference(m, a, b) for a, b in pairs]) for name, m in metrics.items()}
 
