@@ -44,6 +44,7 @@ from pathlib import Path
 
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.sweeps.curves import trailing_mean
+from reacher_agent.sweeps.study import paired
 
 BIN = Path(sys.executable).parent
 SETTING = re.compile(r"^(?P<every>\d+)x(?P<steps>\d+)(?:-b(?P<batch>\d+))?$")
@@ -202,6 +203,42 @@ def table(rows: list[dict], episode_s: dict[str, float], round_s: float) -> str:
     return "\n".join(lines)
 
 
+def deployed_against_last(rows: list[dict]) -> str:
+    """Issue 40's figure per setting: the deployed model's score minus the last policy's, in
+    each trial (one run, the same reacher-eval episodes), and how often the two differ."""
+    lines = ["the deployed model minus the last policy: mean [95% t interval] (n), how often "
+             "the final round deployed another policy than the last"]  # fmt: skip
+    for setting in sorted({r["setting"] for r in rows}):
+        rs = [r for r in rows if r["setting"] == setting and r.get("last_eval") is not None]
+        p = paired([r["final_eval"] - r["last_eval"] for r in rs])
+        other = sum(1 for r in rs if r["final_round"] and r["final_round"]["winner"] != "last")
+        interval = "" if p["ci_t"] is None else f" [{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
+        lines.append(f"  {setting}: {p['mean']:+.2f}{interval} ({p['n']}), {other} of {len(rs)}")
+    return "\n".join(lines)
+
+
+def against(rows: list[dict], base: str) -> str:
+    """Each setting minus ``base``, paired by seed (the same initial networks): the solved
+    episode, the final and the last policy's scores, as mean [95% t interval] over n seeds."""
+    by = {(r["setting"], r["seed"]): r for r in rows}
+    lines = [f"paired by seed, minus {base}: mean [95% t interval] (n)"]
+    for setting in sorted({r["setting"] for r in rows} - {base}):
+        seeds = sorted(seed for s, seed in by if s == setting and (base, seed) in by)
+        cells = []
+        for key in ("solved_episode", "final_eval", "last_eval"):
+            d = [
+                by[setting, x][key] - by[base, x][key]
+                for x in seeds
+                if by[setting, x].get(key) is not None and by[base, x].get(key) is not None
+            ]
+            p = paired(d)
+            cells.append(f"{key} " + ("-" if p["mean"] is None else f"{p['mean']:+.2f} " + (
+                "" if p["ci_t"] is None else f"[{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}] ")
+                + f"({p['n']})"))  # fmt: skip
+        lines.append(f"  {setting}: " + "; ".join(cells))
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--settings", nargs="+", default=["1x1", "2x1", "4x1", "20x10", "20x5"])
@@ -217,6 +254,11 @@ def main() -> None:
                              "for the estimated wall clock to solve")  # fmt: skip
     parser.add_argument(
         "--round-seconds", type=float, default=13.3, help="a quiet profiling round (bench_round.py)"
+    )
+    parser.add_argument(
+        "--against",
+        metavar="SETTING",
+        help="paired differences of every other setting against this one",
     )
     parser.add_argument("--summary-only", action="store_true")
     parser.add_argument("--keep", type=Path, help="copy the finished trials' records here")
@@ -241,6 +283,9 @@ def main() -> None:
         rows.append(row)
     episode_s = {k: float(v) for k, v in (x.split("=", 1) for x in args.episode_seconds)}
     print(table(rows, episode_s, args.round_seconds))
+    print(deployed_against_last(rows))
+    if args.against:
+        print(against(rows, args.against))
     if args.keep is not None:
         for r in rows:
             source = args.results / f"{r['setting']}_seed-{r['seed']}"
