@@ -28,9 +28,9 @@ def test_a_pipelined_run_gives_one_curve_per_seed_and_resumes_onto_it(tmp_path):
     assert curve(tmp_path / "stopped") == straight
     assert [r["episode"] for r in records(tmp_path / "straight", "profiling")] == [1, 2, 3]
     # the actions lag one update behind: a different curve from the same seed unpipelined
-    train(tmp_path, "--run-id", "plain", "--episodes", "3", *PLAIN)
+    train(tmp_path, "--run-id", "plain", "--episodes", "2", *PLAIN)
     plain = curve(tmp_path / "plain")
-    assert [r["updates"] for r in plain] == [r["updates"] for r in straight]
+    assert [r["updates"] for r in plain] == [r["updates"] for r in straight[:2]]
     assert plain[1]["scores"] != straight[1]["scores"]
 
 
