@@ -68,6 +68,16 @@ def test_the_grid_expands_into_named_trials_with_the_settings_of_each(tmp_path):
     )
 
 
+SWEEP_FILES = sorted((Path(__file__).parents[1] / "configs" / "sweeps").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SWEEP_FILES, ids=lambda p: p.name)
+def test_the_repositorys_sweep_files_are_valid_and_name_their_folder(path):
+    spec, trials = load_sweep(path)
+    assert spec.name == path.stem  # results/<name>/: the file and its records share a name
+    assert trials and len({t.name for t in trials}) == len(trials)
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
