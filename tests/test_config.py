@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+import reacher_agent.config as config_module
 from reacher_agent.config import (
     Config,
     ConfigError,
@@ -129,18 +130,21 @@ def test_a_bare_yaml_off_means_off():
 
 
 @pytest.mark.parametrize(
-    ("env", "pipeline", "pipelined"),
+    ("env", "pipeline", "cores", "pipelined"),
     [
-        ({}, "auto", False),  # one stand-in, in the learner's process
-        ({"kind": "unity"}, "auto", True),  # a build: its client in a process of its own
-        ({"num_envs": 2}, "auto", True),
-        ({}, True, True),
-        ({"kind": "unity"}, False, False),
+        ({}, "auto", 8, False),  # one stand-in, in the learner's process
+        ({"kind": "unity"}, "auto", 8, True),  # a build: its client in a process of its own
+        ({"num_envs": 2}, "auto", 8, True),
+        ({"kind": "unity"}, "auto", 2, False),  # no core for it beside the learner's two
+        ({"num_envs": 2}, "auto", 2, False),
+        ({}, True, 2, True),
+        ({"kind": "unity"}, False, 8, False),
     ],
 )
-def test_pipeline_auto_is_on_where_the_environment_has_processes_of_its_own(
-    env, pipeline, pipelined
+def test_pipeline_auto_is_on_where_the_environment_has_processes_and_a_core_of_its_own(
+    env, pipeline, cores, pipelined, monkeypatch
 ):
+    monkeypatch.setattr(config_module, "usable_cores", lambda: cores)
     config = build_config({"env": env, "train": {"pipeline": pipeline}})
     assert config.pipelined is pipelined
 

@@ -8,6 +8,7 @@ This module knows no torch and no environment.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -287,10 +288,19 @@ class Config(_Section):
     @property
     def pipelined(self) -> bool:
         """``train.pipeline``, with auto resolved: on where the environment runs in processes of
-        its own anyway (a Unity build, ``env.num_envs`` above 1), off for one stand-in."""
+        its own anyway (a Unity build, ``env.num_envs`` above 1) and the machine has a core for
+        it beside the learner's two threads; off for one stand-in, and on 2 cores, where a
+        pipelined build's learning episode took 0.97-1.14x an unpipelined one's
+        (BENCHMARKS.md, "The update budget")."""
         if self.train.pipeline == "auto":
-            return self.env.kind == "unity" or self.env.num_envs > 1
+            own_processes = self.env.kind == "unity" or self.env.num_envs > 1
+            return own_processes and usable_cores() > 2
         return self.train.pipeline
+
+
+def usable_cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 # names of the forms a value can take (mix_lambda's, env.params'), not keys
