@@ -144,7 +144,7 @@ def test_a_bare_yaml_off_means_off():
 def test_pipeline_auto_is_on_where_the_environment_has_processes_and_a_core_of_its_own(
     env, pipeline, cores, pipelined, monkeypatch
 ):
-    monkeypatch.setattr(config_module, "usable_cores", lambda: cores)
+    monkeypatch.setattr(config_module, "usable_cpus", lambda: cores)
     config = build_config({"env": env, "train": {"pipeline": pipeline}})
     assert config.pipelined is pipelined
 

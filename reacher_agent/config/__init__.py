@@ -288,19 +288,26 @@ class Config(_Section):
     @property
     def pipelined(self) -> bool:
         """``train.pipeline``, with auto resolved: on where the environment runs in processes of
-        its own anyway (a Unity build, ``env.num_envs`` above 1) and the machine has a core for
-        it beside the learner's two threads; off for one stand-in, and on 2 cores, where a
-        pipelined build's learning episode took 0.97-1.14x an unpipelined one's
-        (BENCHMARKS.md, "The update budget")."""
+        its own anyway (a build, ``env.num_envs`` above 1) and has a core beside the learner's
+        two threads (:func:`usable_cpus` above 2); off for one stand-in, and on 2 cores, where
+        a pipelined build took 0.97-1.14x (BENCHMARKS.md, "The update budget")."""
         if self.train.pipeline == "auto":
             own_processes = self.env.kind == "unity" or self.env.num_envs > 1
-            return own_processes and usable_cores() > 2
+            return own_processes and usable_cpus() > 2
         return self.train.pipeline
 
 
-def usable_cores() -> int:
-    """The cores this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+def usable_cpus() -> float:
+    """The CPUs this process may run on: its affinity set, capped by a cgroup CPU quota (as
+    ``docker run --cpus`` sets)."""
+    cpus = float(len(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else 1.0
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            cpus = min(cpus, int(quota) / int(period))
+    except (OSError, ValueError):
+        pass
+    return max(cpus, 1.0)
 
 
 # names of the forms a value can take (mix_lambda's, env.params'), not keys

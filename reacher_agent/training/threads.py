@@ -30,25 +30,12 @@ from typing import Any
 
 import torch
 
-from reacher_agent.config import Config
+from reacher_agent.config import Config, usable_cpus
 from reacher_agent.training import cpu_paths
 from reacher_agent.training.folder import RunError
 
 PROC_STAT = Path("/proc/stat")
 TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
-
-
-def usable_cpus() -> float:
-    """The CPUs this process may run on: its affinity set, capped by a cgroup CPU quota (as
-    ``docker run --cpus`` sets)."""
-    cpus = float(len(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else 1.0
-    try:
-        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
-        if quota != "max":
-            cpus = min(cpus, int(quota) / int(period))
-    except (OSError, ValueError):
-        pass
-    return max(cpus, 1.0)
 
 
 def busy_seconds(cpus: set[int]) -> float | None:
