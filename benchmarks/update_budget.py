@@ -203,6 +203,14 @@ def table(rows: list[dict], episode_s: dict[str, float], round_s: float) -> str:
     return "\n".join(lines)
 
 
+def paired_text(p: dict) -> str:
+    """``paired()``'s mean, its t interval where there is one, and n: ``+1.23 [-0.5, +3.0] (3)``."""
+    if p["mean"] is None:
+        return "-"
+    interval = "" if p["ci_t"] is None else f" [{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
+    return f"{p['mean']:+.2f}{interval} ({p['n']})"
+
+
 def deployed_against_last(rows: list[dict]) -> str:
     """Issue 40's figure per setting: the deployed model's score minus the last policy's, in
     each trial (one run, the same reacher-eval episodes), and how often the two differ."""
@@ -212,8 +220,7 @@ def deployed_against_last(rows: list[dict]) -> str:
         rs = [r for r in rows if r["setting"] == setting and r.get("last_eval") is not None]
         p = paired([r["final_eval"] - r["last_eval"] for r in rs])
         other = sum(1 for r in rs if r["final_round"] and r["final_round"]["winner"] != "last")
-        interval = "" if p["ci_t"] is None else f" [{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}]"
-        lines.append(f"  {setting}: {p['mean']:+.2f}{interval} ({p['n']}), {other} of {len(rs)}")
+        lines.append(f"  {setting}: {paired_text(p)}, {other} of {len(rs)}")
     return "\n".join(lines)
 
 
@@ -231,10 +238,7 @@ def against(rows: list[dict], base: str) -> str:
                 for x in seeds
                 if by[setting, x].get(key) is not None and by[base, x].get(key) is not None
             ]
-            p = paired(d)
-            cells.append(f"{key} " + ("-" if p["mean"] is None else f"{p['mean']:+.2f} " + (
-                "" if p["ci_t"] is None else f"[{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}] ")
-                + f"({p['n']})"))  # fmt: skip
+            cells.append(f"{key} {paired_text(paired(d))}")
         lines.append(f"  {setting}: " + "; ".join(cells))
     return "\n".join(lines)
 
