@@ -274,14 +274,17 @@ def compare(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[str, d
         t = r.config.train
         return solved_episode(r.scores, t.solved_window, t.solved_score)
 
+    # once per run: three of the metrics read it
+    afters = {id(r): after_reaching(r.scores, r.config.train.solved_score) for r in (*runs, *base)}
+
     def drop(r: RunRecord) -> float | None:
-        return after_reaching(r.scores, r.config.train.solved_score)["worst_drop"]
+        return afters[id(r)]["worst_drop"]
 
     def below(r: RunRecord) -> float | None:
-        return after_reaching(r.scores, r.config.train.solved_score)["episodes_below"]
+        return afters[id(r)]["episodes_below"]
 
     def below_trailing(r: RunRecord) -> float | None:
-        return after_reaching(r.scores, r.config.train.solved_score)["episodes_below_trailing"]
+        return afters[id(r)]["episodes_below_trailing"]
 
     def dip(r: RunRecord) -> float | None:
         dips = round_dips(r.scores, r.rounds, r.config.profiling.every_episodes)
