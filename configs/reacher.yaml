@@ -30,18 +30,18 @@ env:
 
 ddpg:
   algorithm: ddpg        # ddpg | td3
-  actor_hidden: [400, 300]   # the paper's table from here to ou_sigma
+  actor_hidden: [400, 300]   # the paper's table from here to ou_sigma, but for the batch
   critic_hidden: [400, 300]
   actor_lr: 0.001
   critic_lr: 0.001
   gamma: 0.99
   tau: 0.005
   reward_scale: 1.0      # the learner trains on reward * reward_scale
-  batch_size: 128
+  batch_size: 256        # the paper's 128, doubled with the update budget below (BENCHMARKS.md)
   buffer_size: 1000000
   learning_starts: 20000 # transitions before the first update; until then random actions
-  update_every: 1        # decisions between update rounds ...
-  gradient_steps: 1      # ... and gradient steps per round: 1 per decision of 20 arms
+  update_every: 4        # decisions between update rounds ...
+  gradient_steps: 1      # ... and gradient steps per round: 1 per 4 decisions (80 transitions)
   ou_theta: 0.15
   ou_sigma: 0.2          # in the first episode, then times ou_sigma_decay per episode,
   ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)

@@ -22,9 +22,11 @@ def test_configs_reacher_yaml_holds_exactly_the_defaults():
     assert load_config(ROOT / "configs" / "reacher.yaml") == Config()
 
 
-def test_defaults_are_the_papers_table():
+def test_defaults_are_the_papers_table_and_the_studys_update_budget():
     d = Config().ddpg
-    assert (d.actor_lr, d.critic_lr, d.batch_size, d.buffer_size) == (1e-3, 1e-3, 128, 1_000_000)
+    assert (d.actor_lr, d.critic_lr, d.buffer_size) == (1e-3, 1e-3, 1_000_000)
+    # the paper's batch is 128; the update-budget study (BENCHMARKS.md) chose 256 every 4 decisions
+    assert (d.batch_size, d.update_every, d.gradient_steps) == (256, 4, 1)
     assert (d.tau, d.gamma, d.actor_hidden, d.critic_hidden, d.ou_sigma) == (
         0.005,
         0.99,

@@ -105,7 +105,8 @@ class EnvConfig(_Section):
 
 
 class DDPGConfig(_Section):
-    """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table."""
+    """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but for
+    the update budget, chosen by measurement (BENCHMARKS.md): batch 256 every 4 decisions."""
 
     algorithm: Literal["ddpg", "td3"] = "ddpg"
     actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [400, 300], min_length=1)
@@ -115,12 +116,12 @@ class DDPGConfig(_Section):
     gamma: UnitInterval = 0.99
     tau: UnitInterval = 0.005
     reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
-    batch_size: PositiveInt = 128
+    batch_size: PositiveInt = 256
     buffer_size: PositiveInt = 1_000_000
     # Transitions in the replay before updates begin; until then whole episodes are played
     # with uniformly random actions (TD3's and CleanRL's warm-up). 20000: one 20-arm episode.
     learning_starts: NonNegativeInt = 20_000
-    update_every: PositiveInt = 1  # decisions between update rounds
+    update_every: PositiveInt = 4  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     ou_theta: NonNegativeFloat = 0.15
     # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
