@@ -224,6 +224,25 @@ def deployed_against_last(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def final_rounds(rows: list[dict], setting: str) -> str:
+    """Issue 40's table for one setting, a trial a line: the final round's two candidates (its own
+    2 episodes of every arm), which it deployed, ``reacher-eval``'s 5 episodes of the deployed
+    model and of the last policy, and what the round cost."""
+    lines = ["| seed | solved at | round: accepted (episode) / last | deployed | deployed, "
+             "`reacher-eval` | last, `reacher-eval` | round (s) |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in sorted((r for r in rows if r["setting"] == setting), key=lambda r: r["seed"]):
+        f = r["final_round"]
+        c = {x["name"]: x for x in f["candidates"]}
+        a = c.get("accepted")
+        accepted = f"{a['score']:.2f} ({a['episode']})" if a else "-"
+        cells = [r["seed"], r["solved_episode"], f"{accepted} / {c['last']['score']:.2f}",
+                 f["winner"], f"{r['final_eval']:.2f}", f"{r['last_eval']:.2f}",
+                 f"{f['eval_time']:.1f}"]  # fmt: skip
+        lines.append("| " + " | ".join(str(x) for x in cells) + " |")
+    return "\n".join(lines)
+
+
 def against(rows: list[dict], base: str) -> str:
     """Each setting minus ``base``, paired by seed (the same initial networks): the solved
     episode, the final and the last policy's scores, as mean [95% t interval] over n seeds."""
@@ -264,6 +283,7 @@ def main() -> None:
         metavar="SETTING",
         help="paired differences of every other setting against this one",
     )
+    parser.add_argument("--final-rounds", metavar="SETTING", help="its trials' final rounds")
     parser.add_argument("--summary-only", action="store_true")
     parser.add_argument("--keep", type=Path, help="copy the finished trials' records here")
     args = parser.parse_args()
@@ -290,6 +310,8 @@ def main() -> None:
     print(deployed_against_last(rows))
     if args.against:
         print(against(rows, args.against))
+    if args.final_rounds:
+        print(final_rounds(rows, args.final_rounds))
     if args.keep is not None:
         for r in rows:
             source = args.results / f"{r['setting']}_seed-{r['seed']}"
