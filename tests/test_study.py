@@ -11,6 +11,7 @@ from helpers import BIN
 from reacher_agent.sweeps.curves import (
     after_reaching,
     dips_by_winner,
+    equal_prefix,
     first_reaching,
     round_dips,
     rounds_to_95,
@@ -62,6 +63,13 @@ def test_the_dip_after_a_round_is_the_next_episode_against_the_five_before():
 
 def round_(winner, **means):
     return {"winner": winner, "scores": {k: [v, v] for k, v in means.items()}}
+
+
+def test_equal_prefix_counts_the_leading_episodes_scored_exactly_alike():
+    a = np.array([1.0, 2.0, 3.0, 4.0])
+    assert equal_prefix(a, np.array([1.0, 2.0, 3.5, 4.0])) == 2
+    assert equal_prefix(a, a[:3]) == 3  # equal as far as the shorter goes
+    assert equal_prefix(a, a + 1e-12) == 0  # exactly alike, not nearly
 
 
 def test_round_decisions_count_replacements_of_a_worse_new_and_ties():
@@ -133,6 +141,7 @@ def test_a_sweep_folder_is_grouped_by_setting_and_compared_with_vanilla_by_seed(
     assert row["replaced_worse_new"] == 4
     assert row["overhead_pct"] == pytest.approx(100 * 0.1 / 40)  # one 0.1 s round in 40 s
     assert table["variant=vanilla"]["variability_reduction_pct"] == pytest.approx(0.0)
+    assert row["equal_prefix"] == {"baseline": {0: 0, 1: 0, 2: 0, 3: 0}}  # base + 1 throughout
     rows = format_seeds(table).splitlines()
     assert len(rows) == 2 + 8 and rows[-1].startswith("| variant=three_points | 3 |")
     assert rows[-1].endswith("| 33.00 | 2:old |")  # its final policy, its round
@@ -193,12 +202,18 @@ def test_settings_run_as_sweeps_of_their_own_are_one_table_compared_by_seed(tmp_
     # below 30 after reaching it: 10 episodes for each seed, none for the others
     assert row["vs_others"]["variant=three_points"]["episodes_below"]["mean"] == 10
     assert table["variant=three_points"]["vs_others"] == {}  # not against itself
+    # the pairing: equal to vanilla's curve of its seed for the 10 episodes before they part
+    assert row["equal_prefix"] == {"baseline": {0: 10, 1: 10}, "variant=three_points": {0: 0, 1: 0}}
     command = [str(BIN / "reacher-sweep"), "summarize", str(study), str(own), "--against",
                "variant=three_points"]  # fmt: skip
     out = subprocess.run(command, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "    vs variant=three_points, final: -5.50 over 2 paired seeds" in out.stdout
     assert "    vs baseline, episodes_below: +10.00 over 2 paired seeds" in out.stdout
+    assert (
+        "paired: vs baseline, the curves are equal for the first [10, 10] episodes (seeds [0, 1])"
+        in out.stdout
+    )
     with pytest.raises(ValueError, match="no group 'variant=lookback' to compare with"):
         summarize([study, own], against=["variant=lookback"])
     with pytest.raises(ValueError, match=r"two runs of variant=\w+ have seed 0"):

@@ -50,6 +50,15 @@ def after_reaching(scores: np.ndarray, target: float = 30.0, window: int = 10) -
             "episodes_below_trailing": int((smooth < target).sum())}  # fmt: skip
 
 
+def equal_prefix(scores: np.ndarray, other: np.ndarray) -> int:
+    """How many leading episodes two runs scored exactly alike: the check that two settings run
+    on the same seed are paired (the same initial networks and curve until the first episode
+    their difference touches, e.g. the first profiling round)."""
+    n = min(len(scores), len(other))
+    differ = np.flatnonzero(np.asarray(scores[:n]) != np.asarray(other[:n]))
+    return int(differ[0]) if differ.size else n
+
+
 def round_dips(
     scores: np.ndarray, rounds: Sequence[Mapping[str, Any]], every: int, before: int = 5
 ) -> list[tuple[str, float]]:

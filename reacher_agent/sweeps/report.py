@@ -47,6 +47,10 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             lines.append(f"    note: vs {against}, the runs of seeds {seeds} computed on different "
                          "code paths (CPU, MKL branch or torch kernels): their differences "
                          "include the CPUs'")  # fmt: skip
+        for against, prefix in row.get("equal_prefix", {}).items():
+            equal = _fmt(list(prefix.values()))
+            lines.append(f"    paired: vs {against}, the curves are equal for the first {equal} "
+                         f"episodes (seeds {list(prefix)})")  # fmt: skip
         if row.get("resumed_on_other_paths"):
             lines.append(f"    note: the runs of seeds {row['resumed_on_other_paths']} were "
                          "resumed on other code paths than they started on")  # fmt: skip

@@ -24,6 +24,8 @@ Against the baseline (vanilla, same other settings, the same seeds): paired diff
 95% bootstrap confidence interval and the paired t-test's interval and p-value, and the smallest
 difference the seeds could have detected (two-sided 5%, power 80%, from the paired differences'
 spread).
+The pairing itself is checked: per seed, how many leading episodes the two runs scored exactly
+alike (settings that differ only in their profiling rounds are equal until the first round).
 
 The table as text, Markdown and a plot: :mod:`reacher_agent.sweeps.report`.
 """
@@ -44,6 +46,7 @@ from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.sweeps.curves import (
     after_reaching,
     dips_by_winner,
+    equal_prefix,
     first_reaching,
     round_dips,
     rounds_to_95,
@@ -190,6 +193,14 @@ def different_paths(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> lis
                   and r.paths != by_seed[r.seed].paths)  # fmt: skip
 
 
+def equal_prefixes(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> dict[int, int]:
+    """Per seed, the leading episodes a run here scored exactly as ``base``'s of its seed
+    (:func:`~reacher_agent.sweeps.curves.equal_prefix`): the pairing, checked."""
+    by_seed = {r.seed: r for r in base}
+    return {r.seed: equal_prefix(r.scores, by_seed[r.seed].scores) for r in runs
+            if r.seed in by_seed}  # fmt: skip
+
+
 def summarize_groups(
     groups: Mapping[str, Sequence[RunRecord]],
     baseline: str | None = None,
@@ -244,6 +255,7 @@ def summarize_groups(
                     **{other: groups[other] for other in row["vs_others"]}}  # fmt: skip
         row["different_paths"] = {other: seeds for other, rs in compared.items()
                                   if (seeds := different_paths(runs, rs))}  # fmt: skip
+        row["equal_prefix"] = {other: equal_prefixes(runs, rs) for other, rs in compared.items()}
         row["resumed_on_other_paths"] = [r.seed for r in runs if len(r.paths) > 1]
         table[label] = row
     return table
