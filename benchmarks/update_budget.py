@@ -233,6 +233,9 @@ def final_rounds(rows: list[dict], setting: str) -> str:
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in sorted((r for r in rows if r["setting"] == setting), key=lambda r: r["seed"]):
         f = r["final_round"]
+        if f is None:  # a run without the round (profiling.final_episodes: 0)
+            lines.append(f"| {r['seed']} | {r['solved_episode']} | no final round | | | | |")
+            continue
         c = {x["name"]: x for x in f["candidates"]}
         a = c.get("accepted")
         accepted = f"{a['score']:.2f} ({a['episode']})" if a else "-"
