@@ -13,7 +13,9 @@ from reacher_agent.sweeps.curves import (
     dips_by_winner,
     equal_prefix,
     first_reaching,
+    recoveries_by_winner,
     round_dips,
+    round_recoveries,
     rounds_to_95,
     solved_episode,
     trailing_mean,
@@ -59,6 +61,24 @@ def test_the_dip_after_a_round_is_the_next_episode_against_the_five_before():
     # without rounds (vanilla) the curve is read at the rounds' schedule
     assert round_dips(scores, [], every=50) == [("none", pytest.approx(20.0)),
                                                 ("none", pytest.approx(1.0))]  # fmt: skip
+
+
+def test_a_dip_is_followed_over_the_five_episodes_after_the_round():
+    # the 5 before each round score 30; after the round at 50 the curve loses 20, 10, 5, 0, 0
+    scores = np.r_[np.full(50, 30.0), [10.0, 20.0, 25.0, 30.0, 30.0], np.full(45, 30.0),
+                   [28.0, 30.0, 30.0, 30.0, 30.0], np.full(3, 30.0)]  # fmt: skip
+    # the round at 105 has only 3 episodes after it: left out
+    rounds = [{"episode": 50, "winner": "old"}, {"episode": 100, "winner": "old"},
+              {"episode": 105, "winner": "mix"}]  # fmt: skip
+    recoveries = round_recoveries(scores, rounds, every=50)
+    assert recoveries == [("old", pytest.approx([20.0, 10.0, 5.0, 0.0, 0.0])),
+                          ("old", pytest.approx([2.0, 0.0, 0.0, 0.0, 0.0]))]  # fmt: skip
+    assert recoveries_by_winner([*recoveries, ("mix", [1.0] * 5)]) == {
+        "mix": {"n": 1, "mean": pytest.approx([1.0] * 5)},
+        "old": {"n": 2, "mean": pytest.approx([11.0, 5.0, 2.5, 0.0, 0.0])},
+    }
+    # vanilla is read at the rounds' schedule, as for the dip: episodes 50 and 100 here
+    assert [w for w, _ in round_recoveries(scores, [], every=50)] == ["none", "none"]
 
 
 def round_(winner, **means):
@@ -159,6 +179,8 @@ def test_summarize_names_the_trials_it_left_out(tmp_path):
     assert "variant=vanilla (2 seeds, 20 episodes)" in out.stdout
     assert "left out, not finished yet: v2" in out.stdout
     assert "| variant=three_points | 0 | 2 | 30.00 | 25.00 | **32.00** | mix |" in out.stdout
+    # three_points' one round, at episode 2, has fewer than 5 episodes before it
+    assert "each of the 5 episodes against the 5 before: -" in out.stdout
 
 
 def test_a_trial_being_extended_is_read_to_the_length_its_marker_gives(tmp_path):

@@ -59,19 +59,50 @@ def equal_prefix(scores: np.ndarray, other: np.ndarray) -> int:
     return int(differ[0]) if differ.size else n
 
 
+def _rounds_at(scores: np.ndarray, rounds: Sequence[Mapping[str, Any]], every: int):
+    """Each round's (episode, winner); a run without rounds (vanilla) is read at the rounds'
+    schedule, every ``every`` episodes, as winner ``none``: what the curve does there anyway."""
+    return [(r["episode"], r["winner"]) for r in rounds] or [
+        (e, "none") for e in range(every, len(scores), every)
+    ]
+
+
 def round_dips(
     scores: np.ndarray, rounds: Sequence[Mapping[str, Any]], every: int, before: int = 5
 ) -> list[tuple[str, float]]:
     """After each round (its episode e, its winner): the mean score of the ``before`` episodes
     up to e minus the score of episode e + 1, the first trained with what the round chose
-    (points lost; negative: gained). A run without rounds (vanilla) is read at the rounds'
-    schedule, every ``every`` episodes, as winner ``none``: what the curve does there anyway.
+    (points lost; negative: gained); vanilla is read at the rounds' schedule (``none``).
     Rounds with no episode after them, or fewer than ``before`` before, are left out."""
-    at = [(r["episode"], r["winner"]) for r in rounds] or [
-        (e, "none") for e in range(every, len(scores), every)
-    ]
     return [(winner, float(scores[e - before : e].mean() - scores[e]))
-            for e, winner in at if before <= e < len(scores)]  # fmt: skip
+            for e, winner in _rounds_at(scores, rounds, every)
+            if before <= e < len(scores)]  # fmt: skip
+
+
+def round_recoveries(
+    scores: np.ndarray,
+    rounds: Sequence[Mapping[str, Any]],
+    every: int,
+    before: int = 5,
+    after: int = 5,
+) -> list[tuple[str, list[float]]]:
+    """After each round with ``after`` episodes after it: its winner and the points lost in each
+    of those episodes against the mean of the ``before`` up to it (how long a dip lasts)."""
+    return [(winner, [float(v) for v in scores[e - before : e].mean() - scores[e : e + after]])
+            for e, winner in _rounds_at(scores, rounds, every)
+            if before <= e and e + after <= len(scores)]  # fmt: skip
+
+
+def recoveries_by_winner(
+    recoveries: Sequence[tuple[str, Sequence[float]]],
+) -> dict[str, dict[str, Any]]:
+    """:func:`round_recoveries` of one or more runs, by winner: how many rounds, and the mean
+    loss at each episode after them."""
+    out: dict[str, dict[str, Any]] = {}
+    for winner in sorted({w for w, _ in recoveries}):
+        losses = [r for w, r in recoveries if w == winner]
+        out[winner] = {"n": len(losses), "mean": [float(v) for v in np.mean(losses, axis=0)]}
+    return out
 
 
 def dips_by_winner(dips: Sequence[tuple[str, float]]) -> dict[str, dict[str, float]]:

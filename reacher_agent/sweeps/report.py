@@ -37,6 +37,11 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             f"    episodes below 30 after, of the trailing mean {row['episodes_below_trailing']};"
             f"  after a round, the next episode against the 5 before: {dips or '-'}"
         )
+        recoveries = "; ".join(f"{w} {_fmt(d['mean'], 2)} ({d['n']})"
+                               for w, d in row["recoveries"].items())  # fmt: skip
+        lines.append(
+            f"    after a round, each of the 5 episodes against the 5 before: {recoveries or '-'}"
+        )
         lines.append(
             f"    rounds: winners {row['winners']}, old or mix replaced a worse new "
             f"{row['replaced_worse_new']} times (margin mean "

@@ -15,6 +15,7 @@ Per group of runs (one setting over seeds):
   best so far), and how many episodes scored below the solved score (raw scores) and at how
   many the trailing mean was below it;
 - the dip after a round, by its winner: the first episode after it against the 5 before;
+  and each of the 5 episodes after it (rounds with 5 after them), how long a dip lasts;
 - the final policy's deterministic return (``reacher-eval`` of the last checkpoint, recorded by
   the sweep in ``trial.json``);
 - the rounds: winners, how often ``old`` or ``mix`` replaced a worse ``new``, by how much;
@@ -48,7 +49,9 @@ from reacher_agent.sweeps.curves import (
     dips_by_winner,
     equal_prefix,
     first_reaching,
+    recoveries_by_winner,
     round_dips,
+    round_recoveries,
     rounds_to_95,
     solved_episode,
 )
@@ -239,6 +242,9 @@ def summarize_groups(
             "episodes_below_trailing": [a["episodes_below_trailing"] for a in afters],
             "dips": dips_by_winner(
                 [d for r in runs for d in round_dips(r.scores, r.rounds, every)]
+            ),
+            "recoveries": recoveries_by_winner(
+                [d for r in runs for d in round_recoveries(r.scores, r.rounds, every)]
             ),
             "final_eval": [r.final_eval for r in runs],
             "round_winners": [[f"{x['episode']}:{x['winner']}" for x in r.rounds] for r in runs],
