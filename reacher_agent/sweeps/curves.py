@@ -74,9 +74,8 @@ def round_dips(
     up to e minus the score of episode e + 1, the first trained with what the round chose
     (points lost; negative: gained); vanilla is read at the rounds' schedule (``none``).
     Rounds with no episode after them, or fewer than ``before`` before, are left out."""
-    return [(winner, float(scores[e - before : e].mean() - scores[e]))
-            for e, winner in _rounds_at(scores, rounds, every)
-            if before <= e < len(scores)]  # fmt: skip
+    recoveries = round_recoveries(scores, rounds, every, before, after=1)
+    return [(winner, losses[0]) for winner, losses in recoveries]
 
 
 def round_recoveries(
