@@ -20,7 +20,7 @@ from reacher_agent.sweeps.curves import (
     solved_episode,
     trailing_mean,
 )
-from reacher_agent.sweeps.report import format_seeds, format_table
+from reacher_agent.sweeps.report import format_seeds, format_table, plot_title
 from reacher_agent.sweeps.study import paired, round_decisions, summarize, unfinished_trials
 
 
@@ -275,3 +275,14 @@ def test_the_table_says_which_paired_runs_computed_on_different_code_paths(tmp_p
     text = format_table(summarize(tmp_path))
     assert "vs baseline, the runs of seeds [1, 4] computed on different code paths" in text
     assert "the runs of seeds [4] were resumed on other code paths" in text
+
+
+def test_a_plot_title_too_long_for_the_figure_is_wrapped_and_keeps_every_word():
+    names = " + ".join(
+        ["restore-goal-speed-2", "restore-goal-speed-2-full", "restore-goal-speed-2-parameters"]
+    )
+    title = f"{names}: mean +- std over seeds"
+    lines = plot_title(title).split("\n")
+    assert len(lines) == 2 and all(len(line) <= 72 for line in lines)
+    assert " ".join(lines) == title
+    assert plot_title("short: mean +- std over seeds") == "short: mean +- std over seeds"

@@ -3,6 +3,7 @@ it: a few lines per group, Markdown rows per run and per round, and the curves' 
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -115,6 +116,13 @@ def format_rounds(table: Mapping[str, Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def plot_title(title: str, width: int = 72) -> str:
+    """The title in lines that fit the plot's width (8 inches at matplotlib's default font):
+    the default one names every sweep folder, and three of them ran off both edges."""
+    lines = textwrap.wrap(title, width, break_on_hyphens=False, break_long_words=False)
+    return "\n".join(lines) or title
+
+
 def plot(table: Mapping[str, Mapping[str, Any]], path: Path, title: str, target: float = 30.0):
     """Mean +- sample std over seeds of each group's curve, every seed's curve faint beneath."""
     import matplotlib
@@ -136,7 +144,7 @@ def plot(table: Mapping[str, Mapping[str, Any]], path: Path, title: str, target:
     ax.axhline(target, color="grey", linestyle="--", linewidth=0.8)
     ax.set_xlabel("training episode")
     ax.set_ylabel("episode score (mean over arms)")
-    ax.set_title(title)
+    ax.set_title(plot_title(title))
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
