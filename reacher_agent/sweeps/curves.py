@@ -59,14 +59,6 @@ def equal_prefix(scores: np.ndarray, other: np.ndarray) -> int:
     return int(differ[0]) if differ.size else n
 
 
-def _rounds_at(scores: np.ndarray, rounds: Sequence[Mapping[str, Any]], every: int):
-    """Each round's (episode, winner); a run without rounds (vanilla) is read at the rounds'
-    schedule, every ``every`` episodes, as winner ``none``: what the curve does there anyway."""
-    return [(r["episode"], r["winner"]) for r in rounds] or [
-        (e, "none") for e in range(every, len(scores), every)
-    ]
-
-
 def round_dips(
     scores: np.ndarray, rounds: Sequence[Mapping[str, Any]], every: int, before: int = 5
 ) -> list[tuple[str, float]]:
@@ -86,10 +78,14 @@ def round_recoveries(
     after: int = 5,
 ) -> list[tuple[str, list[float]]]:
     """After each round with ``after`` episodes after it: its winner and the points lost in each
-    of those episodes against the mean of the ``before`` up to it (how long a dip lasts)."""
+    of those episodes against the mean of the ``before`` up to it (how long a dip lasts). A run
+    without rounds (vanilla) is read at the rounds' schedule, every ``every`` episodes, as
+    winner ``none``: what the curve does there anyway."""
+    at = [(r["episode"], r["winner"]) for r in rounds] or [
+        (e, "none") for e in range(every, len(scores), every)
+    ]
     return [(winner, [float(v) for v in scores[e - before : e].mean() - scores[e : e + after]])
-            for e, winner in _rounds_at(scores, rounds, every)
-            if before <= e and e + after <= len(scores)]  # fmt: skip
+            for e, winner in at if before <= e and e + after <= len(scores)]  # fmt: skip
 
 
 def recoveries_by_winner(
