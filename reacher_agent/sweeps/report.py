@@ -119,8 +119,7 @@ def format_rounds(table: Mapping[str, Mapping[str, Any]]) -> str:
 def plot_title(title: str, width: int = 72) -> str:
     """The title in lines that fit the plot's width (8 inches at matplotlib's default font):
     the default one names every sweep folder, and three of them ran off both edges."""
-    lines = textwrap.wrap(title, width, break_on_hyphens=False, break_long_words=False)
-    return "\n".join(lines) or title
+    return "\n".join(textwrap.wrap(title, width, break_on_hyphens=False, break_long_words=False))
 
 
 def plot(table: Mapping[str, Mapping[str, Any]], path: Path, title: str, target: float = 30.0):
