@@ -1,7 +1,9 @@
 """How fast the console scripts answer: ``--help`` of each, and a configuration error, as wall
-time of the whole process (interpreter start included), median of ``--repeat`` runs; and a
-default ``reacher-train``'s start-up: launch to its first decision, which is the time to its
-first episode's line less that episode's own ``episode_time`` (the warm-up episode, no learning).
+time of the whole process (interpreter start included), median of ``--repeat`` runs; a default
+``reacher-train``'s start-up: launch to its first decision, which is the time to its first
+episode's line less that episode's own ``episode_time`` (the warm-up episode, no learning); and
+``reacher-train --unity-editor``'s: launch to the line that says to press Play (the port is open
+then), on a free port.
 
     python benchmarks/bench_startup.py                 # as recorded in BENCHMARKS.md
     python benchmarks/bench_startup.py --baseline REV  # the same commands of REV side by side
@@ -34,6 +36,7 @@ COMMANDS = {
 }
 # the console scripts' entry points, by command, at this revision and (for --baseline) before
 # the split of cli.py into reacher_agent/cli/ (issue 24)
+EDITOR = "reacher-train --unity-editor, launch to 'press Play'"
 ENTRIES = {"train": "train", "eval": "evaluate", "select": "select", "export": "export",
            "sweep": "sweep"}  # fmt: skip
 
@@ -72,6 +75,28 @@ def first_decision(tree: Path, tmp: str, run: str) -> float:
     return seen - episode["episode_time"]
 
 
+def editor_prompt(tree: Path, tmp: str, run: str) -> float:
+    """Seconds from launching ``reacher-train --unity-editor`` to its "press Play" line."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    cmd = command(tree, "train", ["train", "--results-dir", tmp, "--run-id", run, "--force",
+                                  "--unity-editor", "--base-port", str(port)])  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    started = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=tmp, env=env, stderr=subprocess.PIPE, text=True)
+    seen = float("nan")
+    for line in proc.stderr:
+        if "press Play" in line:
+            seen = time.perf_counter() - started
+            break
+    proc.terminate()
+    proc.communicate()
+    return seen
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
@@ -98,12 +123,15 @@ def main() -> None:
                     t = first_decision(tree, tmp, f"startup-{which}")
                     times.setdefault(("reacher-train, launch to first decision", which),
                                      []).append(t)  # fmt: skip
+                    if which == "now":  # --unity-editor is newer than any baseline measured
+                        t = editor_prompt(tree, tmp, f"editor-{which}")
+                        times.setdefault((EDITOR, which), []).append(t)
         finally:
             if args.baseline:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                 str(trees["baseline"])], check=False)  # fmt: skip
     print(f"median wall time of {args.repeat} runs each, fresh interpreters")
-    for label in [*COMMANDS, "reacher-train, launch to first decision"]:
+    for label in [*COMMANDS, "reacher-train, launch to first decision", EDITOR]:
         now = statistics.median(times[(label, "now")])
         line = f"{label:32s} {now:6.2f} s"
         if (label, "baseline") in times:

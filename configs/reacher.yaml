@@ -8,14 +8,17 @@ env:
   num_arms: 20
   max_angular_speed: 7.0 # Rigidbody.maxAngularVelocity: 7 in Unity 2018 (Udacity build), 50 today
   goal_height: -1.0      # the goal circle's height: -1 in the Udacity build, 0 in current ML-Agents
-  unity:                 # env.kind unity: a build through mlagents-envs (--unity-binary)
+  unity:                 # env.kind unity: a build (--unity-binary) or the Editor (--unity-editor)
     binary: null         # the build's executable; null waits for the Unity Editor
     worker_id: 0
-    base_port: 5005      # the build connects to base_port + worker_id
+    base_port: null      # the build connects to base_port + worker_id; null: 5005, the Editor 5004
+    protocol: auto       # auto (the player's first message decides), api1 (ML-Agents Release 1+)
+                         # or api4 (ML-Agents 0.4: the 2018 Udacity Reacher)
     bind: localhost      # where the trainer listens: loopback; see the README before changing
     time_scale: 20.0
     no_graphics: true    # -nographics -batchmode
-    timeout_wait: 60     # seconds for the build to connect or answer
+    timeout_wait: null   # seconds for the build to connect or answer; null: 60 (the Editor: 600
+                         # to connect)
     max_restarts: 3      # a build that dies is restarted, this many times per run
     quality_level: null  # engine settings, for builds with graphics
     width: null

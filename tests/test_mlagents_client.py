@@ -16,12 +16,10 @@ from mlagents_envs.base_env import ActionTuple
 from mlagents_envs.communicator_objects import command_pb2, observation_pb2
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
 from mlagents_envs.environment import UnityEnvironment
-from mlagents_envs.exception import UnityWorkerInUseException
 from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
-from ports import free_port
 
 from unity_env import mlagents_protobuf
-from unity_env.mlagents_client import LoopbackCommunicator, ReacherUnityEnvironment
+from unity_env.mlagents_client import ReacherUnityEnvironment
 
 PB2 = Path(mlagents_envs.__file__).parent / "communicator_objects"
 
@@ -137,18 +135,3 @@ def test_no_agents_no_actions_as_in_mlagents():
     ours = ReacherUnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
     theirs = UnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
     assert ours.SerializeToString() == theirs.SerializeToString()
-
-
-# -- the communicator ------------------------------------------------------------------------
-
-
-def test_a_second_trainer_cannot_share_the_port():
-    port = free_port()
-    first = LoopbackCommunicator(0, port, timeout_wait=5)
-    try:
-        # RpcCommunicator sets SO_REUSEPORT, under which a second server could bind it too
-        with pytest.raises(UnityWorkerInUseException):
-            LoopbackCommunicator(0, port, timeout_wait=5)
-    finally:
-        first.close()
-    LoopbackCommunicator(0, port, timeout_wait=5).close()  # free again once closed

@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -87,7 +88,7 @@ def test_pettingzoo_face_over_the_build(build):
 def test_a_killed_build_raises_and_restarts(unity):
     unity.reset()
     unity.step(np.zeros((20, 4), dtype=np.float32))
-    os.kill(unity._env._process.pid, signal.SIGKILL)
+    os.kill(unity._env.process.pid, signal.SIGKILL)
     with pytest.raises(BuildCrashed, match="stopped answering"):
         for _ in range(5):
             unity.step(np.zeros((20, 4), dtype=np.float32))
@@ -197,11 +198,11 @@ def test_reacher_train_restarts_a_build_that_dies_and_carries_on(tmp_path):
 def crash(env):
     """Kill the build mid-episode, as a crash does, and let the adapter notice."""
     env.reset()
-    os.kill(env._env._process.pid, signal.SIGKILL)
+    os.kill(env._env.process.pid, signal.SIGKILL)
     with pytest.raises(BuildCrashed):
         for _ in range(5):
             env.step(np.zeros((20, 4), dtype=np.float32))
-    env._env._close(0)  # what restart() does first: the trainer's port is free now
+    env._env.shut_down(0)  # what restart() does first: the trainer's port is free now
     env._env = None
 
 
@@ -332,6 +333,7 @@ def spec(obs_sizes, continuous=4, discrete=()):
 def adapter_over(specs):
     env = UnityReacher.__new__(UnityReacher)  # no launch: only the spec reading is tested
     env._env, env.file_name, env.worker_id, env.launches = FakeUnity(specs), "Fake.x86_64", 0, 1
+    env.editor = False
     env._read_spec()
     return env
 
@@ -348,3 +350,41 @@ def test_several_behaviors_or_discrete_actions_are_refused():
         adapter_over({"A?team=0": spec([33]), "B?team=0": spec([33])})
     with pytest.raises(UnityBuildError, match="0 continuous and 1 discrete actions"):
         adapter_over({"Reacher?team=0": spec([33], continuous=0, discrete=(3,))})
+
+
+# -- players of other ML-Agents versions --------------------------------------------------
+
+
+def reporting_build(tmp_path, version, protocol="api1"):
+    """The stand-in build reporting another communication version (or 0.4's service with
+    another API-N), as a player of another ML-Agents release does."""
+    script = tmp_path / "Other.x86_64"
+    script.write_text(
+        f"#!/bin/sh\nexec {sys.executable} -m unity_env.standin_build --protocol {protocol} "
+        f'--report-version {version} "$@"\n'
+    )
+    script.chmod(0o755)
+    return script
+
+
+@pytest.mark.parametrize(
+    "version, protocol",
+    [("API-4", "api1"), ("0.15.0", "api1"), ("2.0.0", "api1"), ("API-5", "api4")],
+)
+def test_a_player_of_another_version_ends_the_run_at_once_naming_its_version(
+    tmp_path, version, protocol
+):
+    port = free_port()
+    started = time.monotonic()
+    result = train(tmp_path, "--unity-binary", str(reporting_build(tmp_path, version, protocol)),
+                   "--base-port", str(port))  # fmt: skip
+    assert time.monotonic() - started < 30
+    assert result.returncode == 2
+    line = result.stderr.strip().splitlines()[-1]
+    assert f"reports ML-Agents communication version {version!r}" in line
+    assert "speaks API-4 (ML-Agents 0.4 players" in line and "communication API 1.x" in line
+    assert "com.unity.ml-agents 1.0 or later" in line
+    assert "Traceback" not in result.stderr and "bug" not in result.stderr
+    # the player was told to quit, and did: nothing is left on the port
+    found = subprocess.run(["pgrep", "-f", "--", f"--mlagents-port {port}"], capture_output=True)
+    assert found.returncode == 1, found.stdout

@@ -1,14 +1,13 @@
-"""The trainer's side of the ML-Agents protocol: ``mlagents_envs.UnityEnvironment`` 0.28.0 with
-two of its parts replaced. Everything else (launch, handshake, side channels, the step and
-spec conversions, close) is mlagents-envs' own code.
+"""The trainer's side of the ML-Agents protocol (communication API 1.x):
+``mlagents_envs.UnityEnvironment`` 0.28.0 with three of its parts replaced. Everything else
+(the handshake, side channels, the step and spec conversions, close) is mlagents-envs' own code.
 
-1. **The communicator** (:class:`LoopbackCommunicator`, on mlagents-envs' public
-   ``Communicator`` base class). ``RpcCommunicator`` listens on every interface
-   (``add_insecure_port("[::]:" + port)``, with ``SO_REUSEPORT``), so any machine that reaches
-   the port could pose as the build; and it hands every message between the gRPC thread and
-   the caller through a ``multiprocessing.Pipe``, which pickles it: each message is parsed or
-   serialized three times. This one listens on ``bind`` (loopback unless asked), refuses a
-   port that another process holds, and hands messages over through in-process queues.
+1. **The communicator** (:class:`PortCommunicator`, on mlagents-envs' public ``Communicator``
+   base class), over the trainer's :class:`~unity_env.player_port.PlayerPort` rather than
+   ``RpcCommunicator`` (the port's docstring says why). The port is opened, the player launched
+   and its first message read before this class is made (:class:`unity_env.unity.UnityReacher`
+   does that, since the first message says which protocol the player speaks); mlagents-envs is
+   given ``file_name=None`` and goes on from the handshake.
 2. **The action message** (``_generate_step_input``, a private method): the same message, built
    from the actions as Python lists instead of one numpy row at a time (a quarter of the
    client's time per decision otherwise).
@@ -16,21 +15,18 @@ spec conversions, close) is mlagents-envs' own code.
    ``RuntimeError("The observations provided had NaN values.")``, naming no agent; when it
    does, the message is searched for the agent and value, and :class:`BadValues` names them.
 
-Both depend on mlagents-envs 0.28.0's internals, which is why that version is pinned exactly;
-``tests/test_unity.py`` checks them against it (the same bytes on the wire, the same
-observations as the direct stand-in).
+They depend on mlagents-envs 0.28.0's internals, which is why that version is pinned exactly;
+``tests/test_mlagents_client.py`` and ``tests/test_unity.py`` check them against it (the same
+bytes on the wire, the same observations as the direct stand-in).
 """
 
 from __future__ import annotations
 
 import atexit
 import math
-import queue
-import socket
-import time
-from concurrent.futures import ThreadPoolExecutor
+import subprocess
+from collections.abc import Mapping
 
-import grpc
 import mlagents_envs
 import numpy as np
 from mlagents_envs.communicator import Communicator, PollCallback
@@ -39,14 +35,14 @@ from mlagents_envs.communicator_objects.unity_input_pb2 import UnityInputProto
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
 from mlagents_envs.communicator_objects.unity_output_pb2 import UnityOutputProto
 from mlagents_envs.communicator_objects.unity_rl_input_pb2 import UnityRLInputProto
-from mlagents_envs.communicator_objects.unity_to_external_pb2_grpc import (
-    UnityToExternalProtoServicer,
-    add_UnityToExternalProtoServicer_to_server,
-)
 from mlagents_envs.environment import UnityEnvironment
-from mlagents_envs.exception import UnityTimeOutException, UnityWorkerInUseException
+from mlagents_envs.side_channel.engine_configuration_channel import EngineConfigurationChannel
+from mlagents_envs.side_channel.environment_parameters_channel import (
+    EnvironmentParametersChannel,
+)
 
 from unity_env.arms import EnvironmentCrashed
+from unity_env.player_port import PlayerPort
 
 PINNED = "0.28.0"
 if mlagents_envs.__version__ != PINNED:
@@ -56,108 +52,29 @@ if mlagents_envs.__version__ != PINNED:
         f"(constraints.txt)"
     )
 
-LOOPBACK = "localhost"  # gRPC binds every loopback address it resolves to (127.0.0.1, ::1)
-_CLOSED = 400  # the status Python answers with when it closes (as RpcCommunicator does)
 
-
-def _address(host: str, port: int) -> str:
-    if ":" in host and not host.startswith("["):
-        host = f"[{host}]"  # an IPv6 literal
-    return f"{host}:{port}"
-
-
-class _Servicer(UnityToExternalProtoServicer):
-    """The build's ``Exchange`` calls: its message goes to the trainer, the trainer's answer
-    comes back. Runs on gRPC's thread; the trainer waits on the other queue."""
-
-    def __init__(self) -> None:
-        self.from_build: queue.Queue[UnityMessageProto] = queue.Queue()
-        self.to_build: queue.Queue[UnityMessageProto] = queue.Queue()
-        self.closed = False
-
-    def Exchange(self, request: UnityMessageProto, context: grpc.ServicerContext):
-        self.from_build.put(request)
-        while True:
-            try:
-                return self.to_build.get(timeout=1.0)
-            except queue.Empty:
-                if self.closed or not context.is_active():
-                    answer = UnityMessageProto()
-                    answer.header.status = _CLOSED
-                    return answer
-
-
-class LoopbackCommunicator(Communicator):
-    """The gRPC server the build connects to, on ``bind`` only.
+class PortCommunicator(Communicator):
+    """mlagents-envs' communicator over a :class:`PlayerPort` whose player has connected.
 
     Args:
-        worker_id, base_port: the port is ``base_port + worker_id``.
-        timeout_wait: seconds to wait for the build's next message.
-        bind: the address to listen on; loopback (``localhost``) unless the build runs on
-            another host.
+        port: the trainer's port.
+        first: the player's first message (the academy's initialization output).
+        timeout_wait: seconds to wait for each of the player's messages.
     """
 
-    def __init__(
-        self, worker_id: int, base_port: int, timeout_wait: int, bind: str = LOOPBACK
-    ) -> None:
-        super().__init__(worker_id, base_port)
-        self.worker_id = worker_id
-        self.port = base_port + worker_id
-        self.timeout_wait = timeout_wait
-        self.bind = bind
-        self.servicer = _Servicer()
-        self._check_port()
-        # No SO_REUSEPORT (RpcCommunicator sets it): a second process must not share the port.
-        self.server = grpc.server(
-            ThreadPoolExecutor(max_workers=2), options=(("grpc.so_reuseport", 0),)
-        )
-        add_UnityToExternalProtoServicer_to_server(self.servicer, self.server)
-        try:
-            bound = self.server.add_insecure_port(_address(bind, self.port))
-        except RuntimeError:
-            bound = 0
-        if not bound:
-            raise UnityWorkerInUseException(worker_id)
-        self.server.start()
-        self.is_open = True
-
-    def _check_port(self) -> None:
-        host = "127.0.0.1" if self.bind == LOOPBACK else self.bind.strip("[]")
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        with socket.socket(family, socket.SOCK_STREAM) as s:
-            # as RpcCommunicator: a port in TIME_WAIT after an earlier run is free
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                s.bind((host, self.port))
-            except OSError:
-                raise UnityWorkerInUseException(self.worker_id) from None
-
-    def _receive(self, poll_callback: PollCallback | None) -> UnityMessageProto:
-        """The build's next message; ``poll_callback`` (is the build alive?) runs meanwhile."""
-        deadline = time.monotonic() + self.timeout_wait
-        interval = min(self.timeout_wait / 10, 1.0)
-        while True:
-            try:
-                return self.servicer.from_build.get(timeout=interval)
-            except queue.Empty:
-                pass
-            if poll_callback is not None:
-                poll_callback()  # raises if the build has exited
-            if time.monotonic() > deadline:
-                raise UnityTimeOutException(
-                    f"the build sent nothing for {self.timeout_wait} s on port {self.port}"
-                )
+    def __init__(self, port: PlayerPort, first: UnityMessageProto, timeout_wait: float) -> None:
+        super().__init__(0, port.port)
+        self.player_port, self.first, self.timeout_wait = port, first, timeout_wait
 
     def initialize(
         self, inputs: UnityInputProto, poll_callback: PollCallback | None = None
     ) -> UnityOutputProto:
-        academy = self._receive(poll_callback).unity_output
         message = UnityMessageProto()
         message.header.status = 200
         message.unity_input.CopyFrom(inputs)
-        self.servicer.to_build.put(message)
-        self._receive(poll_callback)  # the handshake's second, empty message
-        return academy
+        self.player_port.send(message)
+        self.player_port.receive(self.timeout_wait, poll_callback)  # the second, empty message
+        return self.first.unity_output
 
     def exchange(
         self, inputs: UnityInputProto, poll_callback: PollCallback | None = None
@@ -165,21 +82,14 @@ class LoopbackCommunicator(Communicator):
         message = UnityMessageProto()
         message.header.status = 200
         message.unity_input.CopyFrom(inputs)
-        self.servicer.to_build.put(message)
-        output = self._receive(poll_callback)
+        self.player_port.send(message)
+        output = self.player_port.receive(self.timeout_wait, poll_callback)
         if output.header.status != 200:
-            return None
+            return None  # the player quit (the Editor's Stop button sends 400)
         return output.unity_output
 
     def close(self) -> None:
-        if self.is_open:
-            goodbye = UnityMessageProto()
-            goodbye.header.status = _CLOSED
-            self.servicer.to_build.put(goodbye)
-            self.servicer.closed = True
-            # the build gets a second to read the goodbye; then the port is free again
-            self.server.stop(grace=1.0).wait(timeout=5.0)
-            self.is_open = False
+        self.player_port.close()
 
 
 class BadValues(EnvironmentCrashed):
@@ -210,25 +120,64 @@ def find_bad_values(output) -> str:
 
 
 class ReacherUnityEnvironment(UnityEnvironment):
-    """``UnityEnvironment`` with :class:`LoopbackCommunicator` and the faster action message.
+    """``UnityEnvironment`` over a connected :class:`PlayerPort`, with the faster action message,
+    its engine settings and environment parameters on their side channels.
 
     Args:
-        bind: the address the trainer listens on (loopback unless the build runs elsewhere).
-        **kwargs: ``UnityEnvironment``'s.
+        port: the trainer's port; ``first`` is the player's first message on it.
+        process: the player's process, if the trainer launched it (``None``: the Editor).
+        timeout_wait: seconds to wait for each of the player's messages.
+        seed: the player's random seed.
+        time_scale, engine_settings: sent on EngineConfigurationChannel.
     """
 
-    def __init__(self, *, bind: str = LOOPBACK, **kwargs) -> None:
-        self._bind = bind  # read by _get_communicator, which the base __init__ calls
+    def __init__(
+        self,
+        port: PlayerPort,
+        first: UnityMessageProto,
+        process: subprocess.Popen | None,
+        timeout_wait: float,
+        seed: int,
+        time_scale: float,
+        engine_settings: Mapping[str, int | None],
+    ) -> None:
+        self._communicator_parts = (port, first, timeout_wait)  # for _get_communicator
+        self.engine = EngineConfigurationChannel()
+        self.parameters = EnvironmentParametersChannel()
+        self.engine.set_configuration_parameters(
+            time_scale=time_scale, **{k: v for k, v in engine_settings.items() if v}
+        )
         try:
-            super().__init__(**kwargs)
+            super().__init__(
+                file_name=None,  # launched already: mlagents-envs goes on from the handshake
+                base_port=port.port,
+                seed=seed,
+                timeout_wait=int(timeout_wait),
+                side_channels=[self.engine, self.parameters],
+            )
         except BaseException:
-            # The base registered _close with atexit before anything could fail, and closed
-            # what it had opened; left registered, it fails at exit when the port was taken.
+            # The base registered _close with atexit before anything could fail; left
+            # registered, it would close a port that is not its own any more at exit.
             atexit.unregister(self._close)
             raise
+        self._process = process
 
     def _get_communicator(self, worker_id: int, base_port: int, timeout_wait: int):
-        return LoopbackCommunicator(worker_id, base_port, timeout_wait, bind=self._bind)
+        return PortCommunicator(*self._communicator_parts)
+
+    @property
+    def process(self) -> subprocess.Popen | None:
+        return self._process
+
+    def set_parameters(self, values: Mapping[str, float]) -> None:
+        """Environment parameters, read by the build as its next episode begins."""
+        for key, value in values.items():
+            self.parameters.set_float_parameter(key, float(value))
+
+    def shut_down(self, timeout: float) -> None:
+        """Close the port (the player is told, and quits), then wait up to ``timeout`` seconds
+        for the player's process before killing it."""
+        self._close(timeout=timeout)
 
     def _update_state(self, output) -> None:
         try:

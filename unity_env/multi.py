@@ -50,6 +50,7 @@ class InProcess:
 
     def __init__(self, env: ArmsEnv) -> None:
         self.env = env
+        self.about = dict(getattr(env, "about", {}))
         self.behavior_name, self.agent_ids = env.behavior_name, env.agent_ids
         self.obs_dim, self.act_dim, self.obs_scale = env.obs_dim, env.act_dim, env.obs_scale
         self._pending: tuple[str, tuple] | None = None
@@ -74,8 +75,9 @@ def _serve(connection: Connection, kind: str, kwargs: dict[str, Any]) -> None:
 
     try:
         env = make_env(kind, **kwargs).arms
+        about = dict(getattr(env, "about", {}))  # what the run's records say of a build
         connection.send(("ok", (env.behavior_name, env.agent_ids, env.obs_dim, env.act_dim,
-                                np.asarray(env.obs_scale))))  # fmt: skip
+                                np.asarray(env.obs_scale), about)))  # fmt: skip
     except Exception as error:
         connection.send(("error", error))
         return
@@ -113,7 +115,8 @@ class InSubprocess:
         except BaseException:
             self._process.join(timeout=10)
             raise
-        self.behavior_name, self.agent_ids, self.obs_dim, self.act_dim, self.obs_scale = info
+        (self.behavior_name, self.agent_ids, self.obs_dim, self.act_dim, self.obs_scale,
+         self.about) = info  # fmt: skip
 
     def send(self, method: str, *args: Any) -> None:
         try:
@@ -171,6 +174,7 @@ class MultiArmsEnv:
                 )
         self.behavior_name = first.behavior_name
         self.obs_dim, self.act_dim, self.obs_scale = first.obs_dim, first.act_dim, first.obs_scale
+        self.about = dict(getattr(first, "about", {}))  # what the first says (all are alike)
         self.agent_ids = (  # one environment keeps its own names
             first.agent_ids if len(self.workers) == 1 else tuple(
                 f"{agent}?env={i}" for i, w in enumerate(self.workers) for agent in w.agent_ids)

@@ -1,10 +1,11 @@
-"""Unity builds through ``mlagents_envs.UnityEnvironment`` (its low-level API), behind the same
-batched interface (:class:`unity_env.arms.ArmsEnv`) and PettingZoo interface as the stand-in.
+"""Unity builds and the Unity Editor, behind the same batched interface
+(:class:`unity_env.arms.ArmsEnv`) and PettingZoo interface as the stand-in: players of ML-Agents
+Release 1 and later through ``mlagents_envs.UnityEnvironment`` (its low-level API), ML-Agents
+0.4 players (the Udacity Reacher) through :mod:`unity_env.api4`, whichever the player speaks.
 
-The build's behavior spec decides the arm count and the observation and action sizes. Arms are
-kept in the order of their agent ids. An arm that ends and restarts in one message (Unity does
-that at max step) reports its terminal step; its new episode's first observation is kept for
-the next :meth:`UnityReacher.reset`, so no episode is wasted on an extra RESET.
+The build decides the arm count and sizes; arms are kept in the order of their agent ids. An arm
+that ends and restarts in one message (a current build at max step) reports its terminal step;
+its new episode's first observation starts the next :meth:`UnityReacher.reset`, with no RESET.
 """
 
 from __future__ import annotations
@@ -21,13 +22,9 @@ from mlagents_envs.exception import (
     UnityCommunicatorStoppedException,
     UnityEnvironmentException,
     UnityTimeOutException,
-    UnityWorkerInUseException,
-)
-from mlagents_envs.side_channel.engine_configuration_channel import EngineConfigurationChannel
-from mlagents_envs.side_channel.environment_parameters_channel import (
-    EnvironmentParametersChannel,
 )
 
+from unity_env.api4.environment import UnknownParameters
 from unity_env.arms import (
     ArmStep,
     EnvironmentCrashed,
@@ -35,16 +32,31 @@ from unity_env.arms import (
     UnityBuildError,
     check_actions,
 )
-from unity_env.mlagents_client import LOOPBACK, BadValues, ReacherUnityEnvironment
+from unity_env.launch import (
+    PROTOCOLS,
+    Player,
+    check_build,
+    connect,
+    describe,
+    read_spec,
+)
+from unity_env.mlagents_client import BadValues
+from unity_env.player_port import (
+    ANSWER_WAIT,
+    BUILD_PORT,
+    EDITOR_PORT,
+    EDITOR_WAIT,
+    LOOPBACK,
+    PlayerPort,
+    PortTaken,
+    open_editor_port,
+    open_port,
+)
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
 CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
 PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
 MOVES = 20  # worker ids a restart tries after its own
-
-
-class PortTaken(UnityBuildError):
-    """The port the trainer listens on for the build is held by another process."""
 
 
 class BuildCrashed(UnityBuildError, EnvironmentCrashed):
@@ -66,68 +78,87 @@ class SpecChanged(EnvironmentFault):
     """The build the run relaunched is not the one it trained on (other sizes or behavior)."""
 
 
-def check_build(file_name: str | os.PathLike) -> Path:
-    """The build's path, or a clear error before anything is launched."""
-    path = Path(file_name)
-    if not path.exists():
-        raise UnityBuildError(f"Unity build not found: {path} (pass the path of Reacher.x86_64)")
-    if path.is_dir():
-        raise UnityBuildError(f"{path} is a folder; pass the build's executable inside it")
-    if not os.access(path, os.X_OK):
-        raise UnityBuildError(f"{path} is not executable; make it so with: chmod +x {path}")
-    return path
+class EditorStopped(EnvironmentFault):
+    """The Unity Editor left Play mode (Stop pressed, the Editor closed or crashed) or failed
+    mid-run. Only a person can start it again, so the run saves and stops, and says how to go
+    on: never a relaunch, never another port."""
 
 
 class UnityReacher:
-    """A Unity Reacher build, as an :class:`ArmsEnv`.
+    """A Unity Reacher build, or the Unity Editor in Play mode, as an :class:`ArmsEnv`.
+
+    It speaks either protocol a Reacher player may: communication API 1.x (ML-Agents Release 1
+    and later, through mlagents-envs) or ML-Agents 0.4's API-4 (the 2018 Udacity Reacher,
+    :mod:`unity_env.api4`). With ``protocol="auto"`` the player's first message decides.
 
     Args:
-        file_name: the build's executable; ``None`` waits for a Unity Editor to press Play.
-        worker_id: offset to ``base_port`` (several builds at once).
-        base_port: the port the trainer listens on is ``base_port + worker_id``.
+        file_name: the build's executable; ``None`` waits for the Unity Editor to press Play.
+        worker_id: offset to ``base_port`` (several builds at once; 0 for the Editor).
+        base_port: the port the trainer listens on is ``base_port + worker_id``; ``None``:
+            5005 for a build, 5004 for the Editor (mlagents-envs' defaults).
         no_graphics: run headless (``-nographics -batchmode``).
-        time_scale: Unity's time scale (EngineConfigurationChannel).
+        time_scale: Unity's time scale (EngineConfigurationChannel; API-4 takes none).
         env_params: the build's environment parameters, sent before the first episode.
-        timeout_wait: seconds to wait for the build to connect or answer.
+        timeout_wait: seconds to wait for the player to connect or answer; ``None``: 60, and
+            :data:`EDITOR_WAIT` for the Editor to connect.
         seed: the build's random seed (Unity seeds once, at launch).
         log_folder: where the build's log (``Player-<worker_id>.log``) goes.
         quality_level, width, height: engine settings, for builds with graphics.
         bind: the address the trainer listens on for the build: loopback by default. Any
             other address lets every machine that reaches the port connect as the build.
+        protocol: ``auto``, ``api1`` or ``api4``.
+        port: a port already open for the Editor (its opener has told the user to press
+            Play); used for the first connection.
     """
 
     def __init__(
         self,
         file_name: str | os.PathLike | None,
         worker_id: int = 0,
-        base_port: int = 5005,
+        base_port: int | None = None,
         no_graphics: bool = True,
         time_scale: float = 20.0,
         env_params: Mapping[str, float] | None = None,
-        timeout_wait: int = 60,
+        timeout_wait: float | None = None,
         seed: int = 0,
         log_folder: str | os.PathLike | None = None,
         quality_level: int | None = None,
         width: int | None = None,
         height: int | None = None,
         bind: str = LOOPBACK,
+        protocol: str = "auto",
+        port: PlayerPort | None = None,
     ) -> None:
+        if protocol not in PROTOCOLS:
+            raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
         self.file_name = None if file_name is None else str(check_build(file_name))
+        self.editor = self.file_name is None
+        if self.editor and worker_id:
+            raise UnityBuildError(
+                f"worker id {worker_id}: the Unity Editor connects to its one port only "
+                "(worker id 0); pass a build to train on several"
+            )
         self.worker_id = worker_id
-        self.base_port = base_port
+        self.base_port = base_port if base_port is not None else (
+            EDITOR_PORT if self.editor else BUILD_PORT)  # fmt: skip
         self.no_graphics = no_graphics
         self.time_scale = time_scale
         self.params = EnvParams().updated(dict(env_params or {}))
         self._params_to_send = dict(env_params or {})
-        self.timeout_wait = timeout_wait
+        self.timeout_wait = ANSWER_WAIT if timeout_wait is None else timeout_wait
+        self.connect_wait = (
+            EDITOR_WAIT if self.editor and timeout_wait is None else self.timeout_wait
+        )
         self.seed = seed
         self.log_folder = None if log_folder is None else Path(log_folder).resolve()
         self.engine_settings = {"quality_level": quality_level, "width": width, "height": height}
         self.bind = bind
+        self.protocol = protocol
         self.launches = 0
+        self.about: dict[str, Any] = {}
         self._decision = 0  # decisions into the episode, for messages
-        self._env: ReacherUnityEnvironment | None = None
-        self._launch()
+        self._env: Player | None = None
+        self._launch(port)
 
     # -- ArmsEnv ---------------------------------------------------------------------------
 
@@ -138,11 +169,13 @@ class UnityReacher:
     @property
     def name(self) -> str:
         """The build, as messages name it."""
-        return f"the build {self.file_name or '(Unity Editor)'} (worker id {self.worker_id})"
+        if self.editor:
+            return f"the Unity Editor (port {self.base_port})"
+        return f"the build {self.file_name} (worker id {self.worker_id})"
 
     @property
     def log_path(self) -> Path | None:
-        if self.log_folder is None:
+        if self.log_folder is None or self.editor:  # the Editor keeps its own (Editor.log)
             return None
         return self.log_folder / f"Player-{self.worker_id}.log"
 
@@ -221,7 +254,7 @@ class UnityReacher:
             try:
                 # mlagents-envs waits timeout_wait (60 s) for the build to exit; a stopped run
                 # has Docker's 10 s grace in all, so the build gets a few seconds, then is killed
-                self._env._close(timeout=min(CLOSE_WAIT, self.timeout_wait))
+                self._env.shut_down(min(CLOSE_WAIT, self.timeout_wait))
             except UnityEnvironmentException:
                 pass
             self._env = None
@@ -229,10 +262,14 @@ class UnityReacher:
     def restart(self) -> str | None:
         """Close whatever is left of the build and launch it again (after a crash). If another
         process took the port meanwhile, wait up to :data:`PORT_WAIT` seconds for it, then move
-        to the next free worker id; the returned note says so (None when nothing moved)."""
+        to the next free worker id; the returned note says so (None when nothing moved). The
+        Editor is never relaunched: that raises :class:`EditorStopped`."""
+        if self.editor:
+            raise EditorStopped(f"{self.name} cannot be started again by the trainer; "
+                                f"{self._play_again}")  # fmt: skip
         if self._env is not None:
             try:
-                self._env._close(0)
+                self._env.shut_down(0)
             except Exception:
                 pass
             self._env = None
@@ -264,92 +301,47 @@ class UnityReacher:
 
     # -- internals -------------------------------------------------------------------------
 
-    def _launch(self) -> None:
-        port = self.base_port + self.worker_id
-        hint = "pass another --base-port (or --worker-id) to use a free one"
-        self.engine = EngineConfigurationChannel()
-        self.parameters = EnvironmentParametersChannel()
-        self.engine.set_configuration_parameters(
-            time_scale=self.time_scale, **{k: v for k, v in self.engine_settings.items() if v}
-        )
-        if self.log_folder is not None:
-            self.log_folder.mkdir(parents=True, exist_ok=True)
-        try:
-            self._env = ReacherUnityEnvironment(
-                bind=self.bind,
-                file_name=self.file_name,
-                worker_id=self.worker_id,
-                base_port=self.base_port,
-                seed=self.seed + self.launches,
-                no_graphics=self.no_graphics,
-                timeout_wait=self.timeout_wait,
-                side_channels=[self.engine, self.parameters],
-                log_folder=None if self.log_folder is None else str(self.log_folder),
-            )
-        except UnityWorkerInUseException:
-            raise PortTaken(
-                f"port {port} is taken (another training run, or a Unity Editor?); {hint}"
-            ) from None
-        except UnityTimeOutException:
-            where = f"; its log: {self.log_path}" if self.log_path else ""
-            raise UnityBuildError(
-                f"the build {self.file_name or '(Unity Editor)'} did not connect within "
-                f"{self.timeout_wait} s{where}"
-            ) from None
-        except UnityEnvironmentException as error:
-            raise UnityBuildError(f"could not start the build {self.file_name}: {error}") from None
+    def _launch(self, port: PlayerPort | None = None) -> None:
+        """Open the port (or take the Editor's, opened already), start the build, and go on
+        in the protocol its first message speaks."""
+        number = self.base_port + self.worker_id
+        if port is None and self.editor:  # says where, and to press Play
+            port = open_editor_port(number, self.bind, self.connect_wait)
+        elif port is None:
+            port = open_port(number, self.bind)
+        self._env, first = connect(
+            self.name, port, self.file_name, self.protocol,
+            no_graphics=self.no_graphics, log_path=self.log_path,
+            connect_wait=self.connect_wait, timeout_wait=self.timeout_wait,
+            seed=self.seed + self.launches, time_scale=self.time_scale,
+            engine_settings=self.engine_settings,
+        )  # fmt: skip
         self.launches += 1
+        self.about = describe(self.name, first, self._env)
         self._send_params()
         self._call(self._env.reset)
         self._read_spec()
         self._next_obs = self._decision_obs(require_all=True)
         self._done = np.ones(self.num_arms, dtype=bool)
 
+    @property
+    def _play_again(self) -> str:
+        return "press Play in the Unity Editor again, then run the same command with --resume"
+
     def _read_spec(self) -> None:
-        specs = dict(self._env.behavior_specs)
-        if not specs:  # a behavior is known by its first agents
-            raise UnityBuildError(
-                f"{self.name} has no agents (it sent no behavior): is the Reacher scene's "
-                "agent enabled?"
+        spec = read_spec(self.name, self._env)
+        if self.launches > 1 and spec.text != self._spec:  # a relaunch: the same build?
+            raise SpecChanged(
+                f"{self.name} came back as another build: {spec.text}, where the run trained "
+                f"on {self._spec}. Put the build the run trained on back at that path (or train "
+                "a new run on this one)"
             )
-        if len(specs) != 1:
-            raise UnityBuildError(
-                f"the build has {len(specs)} behaviors ({', '.join(specs) or 'none'}); "
-                "the Reacher has exactly one"
-            )
-        self.behavior_name, spec = next(iter(specs.items()))
-        if spec.action_spec.continuous_size == 0 or spec.action_spec.discrete_size:
-            raise UnityBuildError(
-                f"behavior {self.behavior_name!r} has {spec.action_spec.continuous_size} "
-                f"continuous and {spec.action_spec.discrete_size} discrete actions; "
-                "the learner needs continuous actions only"
-            )
-        self.act_dim = spec.action_spec.continuous_size
-        self.obs_dim = int(sum(np.prod(o.shape) for o in spec.observation_specs))
+        self._spec = spec.text
+        self.behavior_name, self.obs_dim, self.act_dim = spec.behavior, spec.obs_dim, spec.act_dim
         stack, rest = divmod(self.obs_dim, OBS_DIM)
         self.obs_scale = np.tile(OBS_SCALE, stack) if rest == 0 else np.ones(self.obs_dim)
-        decision, _ = self._env.get_steps(self.behavior_name)
-        ids = sorted(int(i) for i in decision.agent_id)
-        if not ids:
-            raise UnityBuildError(
-                f"{self.name} has no agents for its behavior {self.behavior_name!r}: is the "
-                "Reacher scene's agent enabled?"
-            )
-        spec_now = self._spec_text(len(ids))
-        if self.launches > 1 and spec_now != self._spec:  # a relaunch: the same build?
-            raise SpecChanged(
-                f"{self.name} came back as another build: {spec_now}, where the run trained on "
-                f"{self._spec}. Put the build the run trained on back at that path (or train a "
-                "new run on this one)"
-            )
-        self._spec = spec_now
-        self._agent_ids = ids
-        self._row_of = {agent_id: row for row, agent_id in enumerate(ids)}
-        self.agent_ids = tuple(f"{self.behavior_name}?agent_id={i}" for i in ids)
-
-    def _spec_text(self, arms: int) -> str:
-        return (f"behavior {self.behavior_name!r}, {arms} arms, {self.obs_dim} observations "
-                f"and {self.act_dim} actions each")  # fmt: skip
+        self._row_of = {agent_id: row for row, agent_id in enumerate(spec.ids)}
+        self.agent_ids = tuple(f"{self.behavior_name}?agent_id={i}" for i in spec.ids)
 
     def _rows(self, agent_ids: np.ndarray) -> np.ndarray:
         try:
@@ -373,8 +365,10 @@ class UnityReacher:
         return obs
 
     def _send_params(self) -> None:
-        for key, value in self._params_to_send.items():
-            self.parameters.set_float_parameter(key, float(value))
+        try:
+            self._env.set_parameters(self._params_to_send)
+        except UnknownParameters as unknown:
+            raise UnityBuildError(f"{self.name} {unknown}") from None
         self._params_to_send = {}
 
     def _call(self, fn) -> None:
@@ -382,17 +376,25 @@ class UnityReacher:
         that exited by itself :class:`BuildExited`, NaN or Inf in what it sent
         :class:`BadValues`."""
         where = f" (its log: {self.log_path})" if self.log_path else ""
+        at = f"at decision {self._decision} of its episode"
         try:
             fn()
         except BadValues as error:
-            raise BadValues(f"{self.name} sent {error} at decision {self._decision} of its "
-                            f"episode{where}") from None  # fmt: skip
+            if self.editor:
+                raise EditorStopped(f"{self.name} sent {error} {at}; {self._play_again}"
+                                    ) from None  # fmt: skip
+            raise BadValues(f"{self.name} sent {error} {at}{where}") from None
         except (UnityCommunicatorStoppedException, UnityEnvironmentException,
                 UnityTimeOutException) as error:  # fmt: skip
-            process = getattr(self._env, "_process", None)
+            if self.editor:
+                raise EditorStopped(
+                    f"{self.name} stopped playing {at} (Stop was pressed, or the Editor closed "
+                    f"or stopped answering: {error}); {self._play_again}"
+                ) from None
+            process = self._env.process
             if process is not None and process.poll() == 0:
                 raise BuildExited(
-                    f"{self.name} exited by itself (status 0) at decision {self._decision} "
-                    f"of its episode: its window was closed, or it quit{where}"
+                    f"{self.name} exited by itself (status 0) {at}: its window was closed, or "
+                    f"it quit{where}"
                 ) from None
             raise BuildCrashed(f"{self.name} stopped answering: {error}{where}") from None

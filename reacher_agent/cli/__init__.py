@@ -66,15 +66,24 @@ def add_env_arguments(
 ) -> None:
     """The environment flags reacher-train and reacher-eval share (``env`` config section)."""
     group = parser.add_argument_group("environment (default: the MuJoCo stand-in)")
-    group.add_argument(
+    player = group.add_mutually_exclusive_group()
+    player.add_argument(
         "--unity-binary",
         metavar="PATH",
-        help="train on this Unity build (env.kind=unity, env.unity.binary)",
+        help="train on this Unity build, ML-Agents Release 1 or later or 0.4 (the Udacity "
+        "Reacher) (env.kind=unity, env.unity.binary)",
+    )
+    player.add_argument(
+        "--unity-editor",
+        action="store_true",
+        help="train in the Unity Editor: wait on port 5004 for Play to be pressed "
+        "(env.kind=unity with no env.unity.binary)",
     )
     group.add_argument(
         "--base-port",
         type=int,
-        help="the build connects to base-port + worker-id (env.unity.base_port, default 5005)",
+        help="the build connects to base-port + worker-id (env.unity.base_port; default 5005, "
+        "the Editor 5004)",
     )
     group.add_argument("--worker-id", type=int, help="env.unity.worker_id (default 0)")
     group.add_argument(
@@ -106,7 +115,10 @@ def add_env_arguments(
         help="let the build render",
     )
     group.add_argument(
-        "--timeout-wait", type=int, help="seconds for the build to connect or answer (default 60)"
+        "--timeout-wait",
+        type=int,
+        help="seconds for the build to connect or answer (default 60; the Editor gets 600 to "
+        "connect)",
     )
     group.add_argument(
         "--env-param",
@@ -158,6 +170,8 @@ def env_overrides(args: argparse.Namespace) -> list[str]:
     overrides = given(flags)
     if args.unity_binary is not None:
         overrides.append("env.kind=unity")
+    if args.unity_editor:
+        overrides += ["env.kind=unity", "env.unity.binary=null"]
     for item in args.env_params:
         key, sep, value = item.partition("=")
         if not sep or not key:

@@ -149,9 +149,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as error:
         return fail(str(error), EXIT_USAGE)
     set_up_process(config.train.reproducibility)
-    # torch loads here, not for --help or a configuration error
     from reacher_agent.training.folder import RunError, prepare_run
-    from reacher_agent.training.wiring import train
 
     try:
         prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
@@ -159,14 +157,24 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     except RunError as error:
         return fail(str(error), EXIT_USAGE)
     print(f"run {args.run_id!r}: results in {paths.root}", file=sys.stderr)
+    editor_port = None
     try:
-        summary = train(config, paths, resume=prepared.resume, note=prepared.note)
+        editor_port = _open_editor_port(config)
+        # torch loads here: not for --help or a configuration error, and after the Editor's
+        # port is open
+        from reacher_agent.training.wiring import train
+
+        summary = train(config, paths, resume=prepared.resume, note=prepared.note,
+                        editor_port=editor_port)  # fmt: skip
     except KeyboardInterrupt:  # before training began or after it ended: nothing to save
         print(f"{stop.name}: stopped; continue with --resume", file=sys.stderr)
         return stop.exit_code
     except Exception as error:  # metrics.jsonl, the recording: a full disk, a lost folder
         hint = _last_good(paths) if isinstance(error, OSError) else ""
         return report(error, "reacher-train", paths.root, hint)
+    finally:
+        if editor_port is not None:
+            editor_port.close()  # the run's end closed it already, unless it failed before
     solved = (
         f"solved at episode {summary.solved_episode}"
         if summary.solved_episode is not None
@@ -198,6 +206,17 @@ def train_main(argv: Sequence[str] | None = None) -> int:
               f"no final round): reacher-eval {model} --episodes 5 scores it, --resume "
               "continues the run", file=sys.stderr)  # fmt: skip
     return stop.exit_code if summary.interrupted else EXIT_OK
+
+
+def _open_editor_port(config: Config):
+    """A run in the Unity Editor listens, and says to press Play, before it loads the learner
+    (seconds): a Play pressed meanwhile would find no trainer and run without one."""
+    u = config.env.unity
+    if config.env.kind != "unity" or u.binary is not None:
+        return None
+    from unity_env.player_port import open_editor_port
+
+    return open_editor_port(u.base_port, u.bind, u.timeout_wait)
 
 
 def _last_good(paths) -> str:

@@ -1,5 +1,5 @@
-"""Typed, validated configuration: YAML sections ``env``, ``ddpg``, ``train``, ``checkpoint``,
-``profiling``, ``rerun``.
+"""Typed, validated configuration: YAML sections ``env`` (:mod:`.environment`), ``ddpg``,
+``train``, ``checkpoint``, ``profiling``, ``rerun``.
 
 Validation is pydantic's (strict: an unknown key, a wrong type or an out-of-range value is an
 error); :class:`ConfigError` turns its report into lines that name the section and the key.
@@ -16,7 +16,6 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Discriminator,
     Field,
     Tag,
@@ -26,85 +25,23 @@ from pydantic import (
     model_validator,
 )
 
-from reacher_agent.config.env_params import FORM_TAGS, ParamValue
-from reacher_agent.config.strict import Strict
-from unity_env.spec import EnvParams
-
-PositiveInt = Annotated[int, Field(gt=0)]
-NonNegativeInt = Annotated[int, Field(ge=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
-NonNegativeFloat = Annotated[float, Field(ge=0)]
-UnitInterval = Annotated[float, Field(gt=0, le=1)]
+from reacher_agent.config.env_params import FORM_TAGS
+from reacher_agent.config.environment import EnvConfig
+from reacher_agent.config.strict import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    Section,
+    UnitInterval,
+)
 
 
 class ConfigError(ValueError):
     """A configuration that cannot be used; the message names the section and the key."""
 
 
-class _Section(Strict):
-    model_config = ConfigDict(extra="forbid", strict=False, validate_assignment=True)
-
-
-class UnityConfig(_Section):
-    """A Unity build, through mlagents-envs (``env.kind: unity``)."""
-
-    binary: str | None = None  # the build's executable; none: wait for the Unity Editor
-    worker_id: NonNegativeInt = 0
-    base_port: Annotated[int, Field(ge=1024, le=65535)] = 5005  # listens on base_port + id
-    # the address the trainer listens on for the build: loopback. Another address (0.0.0.0, a
-    # LAN address) is for a build on another host, and lets anyone who reaches the port pose
-    # as the build: feed the run observations and rewards, or keep the real build out.
-    bind: str = "localhost"
-    time_scale: PositiveFloat = 20.0
-    no_graphics: bool = True  # -nographics -batchmode
-    timeout_wait: PositiveInt = 60  # seconds for the build to connect or answer
-    max_restarts: NonNegativeInt = 3  # a build that dies is restarted this often per run
-    quality_level: NonNegativeInt | None = None  # engine settings for builds with graphics
-    width: PositiveInt | None = None
-    height: PositiveInt | None = None
-
-
-class EnvConfig(_Section):
-    """Which environment to train on and how it is set up."""
-
-    kind: Literal["standin", "unity"] = "standin"
-    # environments stepped together for one learner (mlagents-learn --num-envs): builds at
-    # worker ids worker_id .. worker_id + num_envs - 1, or stand-ins; num_envs x arms arms
-    num_envs: PositiveInt = 1
-    num_arms: PositiveInt = 20
-    max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
-    goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents
-    # the build's environment parameters: a number each, or a sampler or a curriculum in
-    # mlagents-learn's form (reacher_agent.config.env_params), drawn for each episode
-    params: dict[str, ParamValue] = Field(default_factory=lambda: EnvParams().as_dict())
-    unity: UnityConfig = Field(default_factory=UnityConfig)
-
-    @field_validator("params", mode="before")
-    @classmethod
-    def _known_params(cls, value: Any) -> Any:
-        if not isinstance(value, Mapping):
-            return value  # pydantic reports the type
-        # The build's parameter names and checks, with its defaults filled in; the values
-        # that vary are checked by their own models.
-        EnvParams().updated(dict.fromkeys(value, 1.0))  # an unknown name is an error
-        numbers = {k: v for k, v in value.items() if not isinstance(v, Mapping | BaseModel)}
-        checked = EnvParams().updated(numbers).as_dict()  # defaults filled, numbers checked
-        return {**checked, **{k: v for k, v in value.items() if k not in numbers}}
-
-    @property
-    def fixed_params(self) -> dict[str, float]:
-        """A number for every parameter: its value, or for one that varies the build's
-        default (what an environment starts with before an episode sets it)."""
-        defaults = EnvParams().as_dict()
-        return {k: v if isinstance(v, float) else defaults[k] for k, v in self.params.items()}
-
-    @property
-    def varying_params(self) -> dict[str, Any]:
-        """The parameters drawn for each episode: a sampler or a curriculum each."""
-        return {k: v for k, v in self.params.items() if not isinstance(v, float)}
-
-
-class DDPGConfig(_Section):
+class DDPGConfig(Section):
     """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but for
     the update budget, chosen by measurement (BENCHMARKS.md): batch 256 every 4 decisions."""
 
@@ -146,7 +83,7 @@ class DDPGConfig(_Section):
         raise ValueError(f"must be auto, cpu, cuda or cuda:N, got {value!r}")
 
 
-class TrainConfig(_Section):
+class TrainConfig(Section):
     """The run: how long, which seed, when it counts as solved."""
 
     episodes: PositiveInt = 300
@@ -193,7 +130,7 @@ class TrainConfig(_Section):
         return value
 
 
-class CheckpointConfig(_Section):
+class CheckpointConfig(Section):
     """Checkpoints under ``results/<run-id>/checkpoints/``."""
 
     every_episodes: PositiveInt = 10
@@ -204,7 +141,7 @@ class CheckpointConfig(_Section):
     keep_models: bool = False
 
 
-class BetaLambda(_Section):
+class BetaLambda(Section):
     """Lambda drawn from Beta(beta[0], beta[1]) each round, then clipped to ``clip``."""
 
     beta: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
@@ -220,7 +157,7 @@ class BetaLambda(_Section):
         return self
 
 
-class ProfilingConfig(_Section):
+class ProfilingConfig(Section):
     """Reward profiling: which variant, how often, with how many rollouts and voters."""
 
     variant: Literal["vanilla", "lookback", "mixup", "three_points"] = "three_points"
@@ -250,13 +187,13 @@ class ProfilingConfig(_Section):
 Port = Annotated[int, Field(ge=1, le=65535)]
 
 
-class TensorBoardConfig(_Section):
+class TensorBoardConfig(Section):
     """TensorBoard summaries in ``results/<run-id>/Reacher/``, as mlagents-learn writes them."""
 
     enabled: bool = True
 
 
-class RerunConfig(_Section):
+class RerunConfig(Section):
     """The Rerun dashboard: where the recording goes (every mode but off keeps the .rrd)."""
 
     mode: Literal["save", "spawn", "connect", "serve", "off"] = "save"
@@ -274,7 +211,7 @@ class RerunConfig(_Section):
         return "off" if value is False else value  # YAML 1.1 reads a bare off as false
 
 
-class Config(_Section):
+class Config(Section):
     env: EnvConfig = Field(default_factory=EnvConfig)
     ddpg: DDPGConfig = Field(default_factory=DDPGConfig)
     train: TrainConfig = Field(default_factory=TrainConfig)

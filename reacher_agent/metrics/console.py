@@ -9,7 +9,9 @@ from typing import Any, TextIO
 from tqdm import tqdm
 
 # the events whose message the terminal shows (besides the episodes)
-SHOWN = ("solved", "checkpoint", "interrupted", "note", "host", "profiling", "lesson")
+SHOWN = (
+    "solved", "checkpoint", "interrupted", "note", "host", "environment", "profiling", "lesson",
+)  # fmt: skip
 
 
 class ConsoleSink:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -12,7 +13,7 @@ from reacher_agent.config import Config
 from reacher_agent.training.folder import RunError
 from unity_env import make_env
 from unity_env.arms import ArmsEnv, UnityBuildError
-from unity_env.multi import InSubprocess, MultiArmsEnv
+from unity_env.multi import InProcess, InSubprocess, MultiArmsEnv
 
 
 def resolve_device(name: str) -> torch.device:
@@ -25,15 +26,20 @@ def resolve_device(name: str) -> torch.device:
 
 
 def make_arms_env(
-    config: Config, log_folder: Path | None = None, pipelined: bool = False
+    config: Config, log_folder: Path | None = None, pipelined: bool = False, port: Any = None
 ) -> ArmsEnv:
     """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
     process of its own (builds at worker ids ``worker_id`` on; one too when ``pipelined``, so
-    that it steps beside the learner); a Unity build writes its log into ``log_folder``."""
+    that it steps beside the learner); a Unity build writes its log into ``log_folder``. The
+    Unity Editor stays in this process, on ``port`` if the command opened it already
+    (:class:`unity_env.player_port.PlayerPort`): its port is this process's."""
     e = config.env
-    if e.num_envs == 1 and not pipelined:
+    editor = e.kind == "unity" and e.unity.binary is None
+    if editor or (e.num_envs == 1 and not pipelined):
         kind, kwargs = env_spec(config, 0, log_folder)
-        return make_env(kind, **kwargs).arms
+        env = make_env(kind, **kwargs, **({"port": port} if editor else {})).arms
+        # pipelined, the Editor steps in its turn: the schedule (and the curve) are the same
+        return MultiArmsEnv([InProcess(env)]) if pipelined else env
     kind = "build" if e.kind == "unity" else "stand-in"
     names = [
         (f"{kind} {k + 1} of {e.num_envs}" if e.num_envs > 1 else f"the {kind}")
@@ -69,6 +75,7 @@ def env_spec(config: Config, index: int, log_folder: Path | None) -> tuple[str, 
             worker_id=u.worker_id + index,
             base_port=u.base_port,
             bind=u.bind,
+            protocol=u.protocol,
             no_graphics=u.no_graphics,
             time_scale=u.time_scale,
             env_params=env.fixed_params,

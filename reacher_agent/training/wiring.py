@@ -148,9 +148,12 @@ def train(
     resume: bool = False,
     console: MetricsSink | None = None,
     note: str | None = None,
+    editor_port: Any = None,
 ) -> TrainSummary:
     """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then);
-    ``note`` goes into the run's records first (what was done about its folder)."""
+    ``note`` goes into the run's records first (what was done about its folder).
+    ``editor_port``: the Unity Editor's port, if the command opened it already
+    (:func:`unity_env.player_port.open_editor_port`)."""
     threads, host = govern_threads(config)
     # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
     # CPUs handle tens of times slower; flushing them to zero changes nothing else.
@@ -158,7 +161,7 @@ def train(
     device = resolve_device(config.ddpg.device)
     seed, d = config.train.seed, config.ddpg
 
-    env = make_arms_env(config, log_folder=paths.logs, pipelined=config.pipelined)
+    env = make_arms_env(config, log_folder=paths.logs, pipelined=config.pipelined, port=editor_port)
     sinks: Sinks | None = None
     try:
         learner = Learner(d, env.obs_dim, env.act_dim, env.obs_scale, device, seed)
@@ -229,6 +232,9 @@ def train(
             TrainSettings.from_config(config), recording_id, conditions, final,
         )  # fmt: skip
         sinks.write({"event": "host", **host})
+        about = getattr(env, "about", None)  # a Unity player: which protocol it speaks
+        if about:
+            sinks.write({"event": "environment", **about})
         for message in (note, initialized):
             if message is not None:
                 sinks.write({"event": "note", "message": message})

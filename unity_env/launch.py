@@ -1,0 +1,250 @@
+"""Starting a player and learning what it speaks: the build launched with the port in the flag of
+each protocol it may speak, its first message read, its version checked, and the environment of
+its protocol made over the port (:class:`~unity_env.mlagents_client.ReacherUnityEnvironment` for
+communication API 1.x, :class:`~unity_env.api4.environment.Api4Environment` for ML-Agents 0.4).
+Whatever fails on the way, the port is closed and the player ended before the error is raised.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from mlagents_envs import env_utils
+from mlagents_envs.exception import (
+    UnityCommunicatorStoppedException,
+    UnityEnvironmentException,
+    UnityTimeOutException,
+)
+
+from unity_env.api4 import messages as api4
+from unity_env.api4.environment import Api4Environment
+from unity_env.arms import UnityBuildError
+from unity_env.mlagents_client import ReacherUnityEnvironment
+from unity_env.player_port import API1, API4, FirstMessage, PlayerPort, shown_address
+
+CLOSE_WAIT = 5  # seconds a closed player gets to exit before it is killed
+PROTOCOLS = ("auto", API1, API4)
+SPOKEN = (
+    "this trainer speaks API-4 (ML-Agents 0.4 players, such as the 2018 Udacity Reacher) and "
+    "communication API 1.x (players built with ML-Agents Release 1 or later: the Unity package "
+    "com.unity.ml-agents 1.0 to 4.x)"
+)
+
+Player = ReacherUnityEnvironment | Api4Environment
+
+
+class IncompatibleBuild(UnityBuildError):
+    """The player speaks a protocol version this trainer does not (or not the one asked for)."""
+
+
+class NoConnection(UnityBuildError):
+    """The player did not connect in time."""
+
+
+def check_build(file_name: str | os.PathLike) -> Path:
+    """The build's path, or a clear error before anything is launched."""
+    path = Path(file_name)
+    if not path.exists():
+        raise UnityBuildError(f"Unity build not found: {path} (pass the path of Reacher.x86_64)")
+    if path.is_dir():
+        raise UnityBuildError(f"{path} is a folder; pass the build's executable inside it")
+    if not os.access(path, os.X_OK):
+        raise UnityBuildError(f"{path} is not executable; make it so with: chmod +x {path}")
+    return path
+
+
+def compatible(first: FirstMessage) -> bool:
+    """Whether this trainer speaks the version the player reports: "API-4" by ML-Agents 0.4's
+    service, any 1.x by the current one (mlagents-envs 0.28's rule for major versions above 0;
+    a minor version only adds optional capabilities)."""
+    if first.protocol == API4:
+        return first.version == api4.VERSION
+    return re.fullmatch(r"1\.\d+\.\d+", first.version) is not None
+
+
+def player_args(port: int, no_graphics: bool, log_path: Path | None) -> list[str]:
+    """The build's command line: the port in the flag of each protocol it may speak (a Unity
+    player ignores flags it does not know): ``--mlagents-port`` (API 1.x), ``--port`` (0.4).
+    Both are passed whatever ``env.unity.protocol`` asks for, so that a player of the other
+    protocol still connects and is named (rather than waiting on its default port)."""
+    args = ["-nographics", "-batchmode"] if no_graphics else []
+    args += ["--mlagents-port", str(port), "--port", str(port)]
+    if log_path is not None:
+        args += ["-logFile", str(log_path)]
+    return args
+
+
+def connect(
+    name: str,
+    port: PlayerPort,
+    file_name: str | None,
+    protocol: str,
+    *,
+    no_graphics: bool,
+    log_path: Path | None,
+    connect_wait: float,
+    timeout_wait: float,
+    seed: int,
+    time_scale: float,
+    engine_settings: Mapping[str, int | None],
+) -> tuple[Player, FirstMessage]:
+    """Launch the build ``file_name`` (``None``: wait for the Editor) to connect to ``port``;
+    the environment of the protocol it speaks, and its first message. ``name`` is how errors
+    name the player."""
+    process = None
+    try:
+        if file_name is not None:
+            if log_path is not None:
+                log_path.parent.mkdir(parents=True, exist_ok=True)
+            args = player_args(port.port, no_graphics, log_path)
+            process = env_utils.launch_executable(file_name, args)
+        first = port.first_message(connect_wait, _poller(process))
+        check_version(name, first, protocol)
+        if first.protocol == API4:
+            env: Player = Api4Environment(port, first.message, process, timeout_wait, seed)
+        else:
+            env = ReacherUnityEnvironment(port, first.message, process, timeout_wait, seed,
+                                          time_scale, engine_settings)  # fmt: skip
+        return env, first
+    except BaseException as error:
+        connected = port.protocol is not None
+        port.close()  # a player that connected is told to quit
+        stop(process, grace=CLOSE_WAIT if connected else 0)
+        if isinstance(error, UnityTimeOutException):
+            raise NoConnection(_not_connected(name, port, file_name, connect_wait, log_path)
+                               ) from None  # fmt: skip
+        if isinstance(error, UnityEnvironmentException | UnityCommunicatorStoppedException):
+            raise UnityBuildError(f"could not start {name}: {error}") from None
+        raise
+
+
+def _not_connected(
+    name: str, port: PlayerPort, file_name: str | None, waited: float, log_path: Path | None
+) -> str:
+    if file_name is None:
+        return (
+            f"the Unity Editor did not connect to {shown_address(port.bind, port.port)} within "
+            f"{waited:g} s: open the Reacher scene, press Play, and run the command again "
+            "(--timeout-wait gives it longer)"
+        )
+    where = f"; its log: {log_path}" if log_path else ""
+    return f"{name} did not connect within {waited:g} s{where}"
+
+
+def describe(name: str, first: FirstMessage, env: Player) -> dict[str, Any]:
+    """What the run's records say of the player it spoke to (``name``)."""
+    about: dict[str, Any] = {"player": name, "protocol": first.protocol, "version": first.version}
+    if isinstance(env, Api4Environment):
+        about["academy"] = env.academy_name
+        about["reset_parameters"] = dict(env.reset_parameters)
+        about["message"] = (
+            f"{name} speaks ML-Agents 0.4 (API-4), academy {env.academy_name!r}; it runs at the "
+            "time scale and quality of its own Training Configuration (0.4 takes no engine "
+            "settings from the trainer: env.unity.time_scale is not sent)"
+        )
+    else:
+        package = first.message.unity_output.rl_initialization_output.package_version
+        about["package_version"] = package
+        about["message"] = (
+            f"{name} speaks communication API {first.version} (com.unity.ml-agents {package})"
+        )
+    return about
+
+
+class BuildSpec(NamedTuple):
+    """What a build is: its one behavior, the sizes of its arms' observations and actions, and
+    its arms' agent ids in order."""
+
+    behavior: str
+    obs_dim: int
+    act_dim: int
+    ids: list[int]
+
+    @property
+    def text(self) -> str:
+        return (f"behavior {self.behavior!r}, {len(self.ids)} arms, {self.obs_dim} observations "
+                f"and {self.act_dim} actions each")  # fmt: skip
+
+
+def read_spec(name: str, env: Player) -> BuildSpec:
+    """The build's spec, read after its first reset (a behavior is known by its first agents),
+    or a :class:`UnityBuildError` for what the Reacher learner cannot train on."""
+    specs = dict(env.behavior_specs)
+    if not specs:
+        raise UnityBuildError(
+            f"{name} has no agents (it sent no behavior): is the Reacher scene's agent enabled?"
+        )
+    if len(specs) != 1:
+        raise UnityBuildError(
+            f"the build has {len(specs)} behaviors ({', '.join(specs) or 'none'}); "
+            "the Reacher has exactly one"
+        )
+    behavior, spec = next(iter(specs.items()))
+    if spec.action_spec.continuous_size == 0 or spec.action_spec.discrete_size:
+        raise UnityBuildError(
+            f"behavior {behavior!r} has {spec.action_spec.continuous_size} continuous and "
+            f"{spec.action_spec.discrete_size} discrete actions; the learner needs continuous "
+            "actions only"
+        )
+    obs_dim = int(sum(np.prod(o.shape) for o in spec.observation_specs))
+    decision, _ = env.get_steps(behavior)
+    ids = sorted(int(i) for i in decision.agent_id)
+    if not ids:
+        raise UnityBuildError(
+            f"{name} has no agents for its behavior {behavior!r}: is the Reacher scene's agent "
+            "enabled?"
+        )
+    return BuildSpec(behavior, obs_dim, spec.action_spec.continuous_size, ids)
+
+
+def check_version(name: str, first: FirstMessage, protocol: str) -> None:
+    """An :class:`IncompatibleBuild` for a version this trainer does not speak, or for a
+    protocol other than the one asked for."""
+    if not compatible(first):
+        raise IncompatibleBuild(
+            f"{name} reports ML-Agents communication version {first.version!r}; {SPOKEN}. "
+            "Build the scene with com.unity.ml-agents 1.0 or later (ML-Agents Release 1 or any "
+            "later release), or train on the Udacity Reacher"
+        )
+    if protocol not in ("auto", first.protocol):
+        spoken = (
+            "ML-Agents 0.4 (API-4)"
+            if first.protocol == API4
+            else f"communication API {first.version}"
+        )
+        raise IncompatibleBuild(
+            f"{name} speaks {spoken}, but env.unity.protocol is {protocol}: set it to auto "
+            f"(the default) or {first.protocol}"
+        )
+
+
+def _poller(process: subprocess.Popen | None) -> Callable[[], None] | None:
+    """A check, while waiting for the player's first message, that its process still runs."""
+    if process is None:
+        return None
+
+    def poll() -> None:
+        if process.poll() is not None:
+            raise UnityEnvironmentException(
+                f"it exited with code {process.returncode} before it connected"
+            )
+
+    return poll
+
+
+def stop(process: subprocess.Popen | None, grace: float) -> None:
+    """End a player the trainer launched: it gets ``grace`` seconds to quit (one that connected
+    was told to), then is killed."""
+    if process is None:
+        return
+    try:
+        process.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
