@@ -159,3 +159,16 @@ def test_a_trained_policy_runs_on_the_paths_of_its_run(tmp_path):
     assert reproducibility_of(tmp_path / "elsewhere.onnx") == "machine"
     (run / "config.yaml").write_text("train: {}\n")
     assert reproducibility_of(run) == "machine"
+
+
+def test_the_host_record_tells_cpus_apart_by_family_model_and_stepping(tmp_path):
+    info = tmp_path / "cpuinfo"
+    info.write_text(
+        "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\n"
+        "model name\t: AMD EPYC\nstepping\t: 1\nflags\t\t: fpu avx2 fma sse\n\n"
+        "processor\t: 1\ncpu family\t: 26\nmodel\t\t: 2\nflags\t\t: avx512f\n"
+    )
+    assert cpu_paths.cpu_identity(info) == {
+        "cpu_family": 25, "cpu_model_number": 1, "cpu_stepping": 1, "cpu_flags": ["avx2", "fma"],
+    }  # fmt: skip
+    assert cpu_paths.cpu_identity(tmp_path / "none")["cpu_family"] is None

@@ -122,6 +122,39 @@ def cpu_name() -> tuple[str, str]:
     return vendor, model
 
 
+# the CPU flags that MKL's branch and torch's kernels are chosen by
+PATH_FLAGS = ("avx2", "fma", "avx512f", "avx512_vnni", "avx512_bf16", "amx_tile", "amx_bf16")
+
+
+def cpu_identity(cpuinfo: Path = Path("/proc/cpuinfo")) -> dict[str, Any]:
+    """The first CPU's family, model and stepping numbers (what tells a Zen 3 from a Zen 5,
+    or a Skylake from a Sapphire Rapids, where the model name says "AMD EPYC" alone) and
+    which of :data:`PATH_FLAGS` it has; ``None`` for what ``/proc/cpuinfo`` does not say."""
+    fields: dict[str, str] = {}
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            key, sep, value = line.partition(":")
+            if not sep:
+                if fields:
+                    break  # the first CPU's block only
+                continue
+            fields.setdefault(key.strip(), value.strip())
+    except OSError:
+        pass
+
+    def number(key: str) -> int | None:
+        value = fields.get(key, "")
+        return int(value) if value.isdigit() else None
+
+    flags = set(fields.get("flags", "").split())
+    return {
+        "cpu_family": number("cpu family"),
+        "cpu_model_number": number("model"),
+        "cpu_stepping": number("stepping"),
+        "cpu_flags": [f for f in PATH_FLAGS if f in flags],
+    }
+
+
 def describe(reproducibility: Reproducibility | None = None) -> dict[str, Any]:
     """Where this process computes (torch must be loaded): the CPU, torch's CPU capability,
     MKL's branch, whether products repeat for any thread count, and the choice made."""
@@ -132,6 +165,7 @@ def describe(reproducibility: Reproducibility | None = None) -> dict[str, Any]:
     return {
         "cpu_vendor": vendor,
         "cpu_model": model,
+        **cpu_identity(),
         "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
         "mkl_branch": None if branch is None else str(branch),
         "products_repeat_for_any_thread_count": bool(
