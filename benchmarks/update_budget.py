@@ -7,8 +7,10 @@ after solving.
     python benchmarks/update_budget.py --settings 4x1 --seeds 0 1 2 --set env.params.goal_speed=2
 
 A setting is ``EVERYxSTEPS`` (``ddpg.update_every`` x ``ddpg.gradient_steps``), optionally with
-``-bBATCH`` (``ddpg.batch_size``): ``4x1``, ``20x10``, ``4x1-b256``. Every other value is the
-default configuration's (the paper's networks, learning rates, tau, gamma, replay and noise;
+``-bBATCH`` (``ddpg.batch_size``), ``-hSIZES`` (the hidden layers of actor and critic,
+``ddpg.actor_hidden`` and ``ddpg.critic_hidden``, e.g. ``h256x128``) and ``-nN``
+(``ddpg.n_step``): ``4x1``, ``20x10``, ``4x1-b256``, ``4x1-b256-h256x128-n3`` (issue 48).
+Every other value is the default configuration's (learning rates, tau, gamma, replay and noise;
 profiling every 50 episodes). Each trial, in ``--results/<setting>_seed-<seed>/``:
 
 1. ``reacher-train`` until solved, keeping every 5th episode's model
@@ -47,17 +49,25 @@ from reacher_agent.sweeps.curves import trailing_mean
 from reacher_agent.sweeps.study import paired
 
 BIN = Path(sys.executable).parent
-SETTING = re.compile(r"^(?P<every>\d+)x(?P<steps>\d+)(?:-b(?P<batch>\d+))?$")
+SETTING = re.compile(
+    r"^(?P<every>\d+)x(?P<steps>\d+)(?:-b(?P<batch>\d+))?(?:-h(?P<hidden>\d+(?:x\d+)*))?"
+    r"(?:-n(?P<n>\d+))?$"
+)
 KEEP = ("config.yaml", "metrics.jsonl", "until-solved.json", "trial.json")
 
 
 def overrides(setting: str) -> list[str]:
     match = SETTING.match(setting)
     if match is None:
-        raise SystemExit(f"a setting is EVERYxSTEPS or EVERYxSTEPS-bBATCH, not {setting!r}")
+        raise SystemExit(f"a setting is EVERYxSTEPS[-bBATCH][-hSIZES][-nN], not {setting!r}")
     sets = [f"ddpg.update_every={match['every']}", f"ddpg.gradient_steps={match['steps']}"]
     if match["batch"]:
         sets.append(f"ddpg.batch_size={match['batch']}")
+    if match["hidden"]:
+        sizes = "[" + match["hidden"].replace("x", ",") + "]"
+        sets += [f"ddpg.actor_hidden={sizes}", f"ddpg.critic_hidden={sizes}"]
+    if match["n"]:
+        sets.append(f"ddpg.n_step={match['n']}")
     return sets
 
 
@@ -132,6 +142,7 @@ def trial(results: Path, setting: str, seed: int, args: argparse.Namespace) -> d
         "profiling_time": sum(r["eval_time"] for r in records if r["event"] == "profiling"),
         "train_time": sum(r["episode_time"] for r in episodes),
         "study_seconds": time.time() - started,
+        "side_by_side": args.workers,  # trials at once: 1 is a quiet clock
         **after_solving(scores, solved["episode"] if solved else None),
     }  # fmt: skip
     summary.write_text(json.dumps(out, indent=1) + "\n")

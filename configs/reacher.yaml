@@ -45,6 +45,7 @@ ddpg:
   learning_starts: 20000 # transitions before the first update; until then random actions
   update_every: 4        # decisions between update rounds ...
   gradient_steps: 1      # ... and gradient steps per round: 1 per 4 decisions (80 transitions)
+  n_step: 1              # decisions each target looks ahead, per arm, within an episode
   ou_theta: 0.15
   ou_sigma: 0.2          # in the first episode, then times ou_sigma_decay per episode,
   ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)

@@ -66,6 +66,28 @@ def test_critic_regresses_on_the_td_target_bootstrapping_unless_terminated(termi
     assert final < 0.1 * expected
 
 
+def test_an_n_step_batch_discounts_its_bootstrap_by_its_own_gamma_power():
+    # the replay gives each n-step transition gamma^k, k its window; the update regresses
+    # Q(obs, action) on reward + gamma^k (1 - terminated) Q'(next_obs, mu'(next_obs))
+    learner, b = make(critic_lr=1e-2), batch()
+    discount = np.array([0.99**k for k in (1, 2, 3, 5)] * 8, dtype=np.float32)
+    n_step = b._replace(discount=discount)
+    with torch.no_grad():
+        nxt = learner.normalizer(torch.as_tensor(b.next_obs))
+        q = learner.target_critics[0](nxt, learner.target_actor(nxt))
+        target = torch.as_tensor(b.reward) + torch.as_tensor(discount) * q
+        obs = learner.normalizer(torch.as_tensor(b.obs))
+        expected = torch.nn.functional.mse_loss(
+            learner.critics[0](obs, torch.as_tensor(b.action)), target
+        )
+    assert learner.update(n_step)["critic_loss"] == pytest.approx(expected.item(), rel=1e-5)
+    # a discount of gamma everywhere is the one-step update, bit for bit
+    one, same = make(), make()
+    one_step = one.update(b)
+    as_n_step = same.update(b._replace(discount=np.full(32, 0.99, np.float32)))
+    assert one_step == as_n_step
+
+
 def test_truncated_transitions_bootstrap_from_next_obs():
     learner = make()
     cut = batch(terminated=0.0)

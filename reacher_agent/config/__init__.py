@@ -60,6 +60,9 @@ class DDPGConfig(Section):
     learning_starts: NonNegativeInt = 20_000
     update_every: PositiveInt = 4  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
+    # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
+    # per arm, never across an episode's end (1: one-step targets, the papers')
+    n_step: PositiveInt = 1
     ou_theta: NonNegativeFloat = 0.15
     # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
     # each episode down to ou_sigma_min: training scores carry the noise, and with a constant

@@ -5,6 +5,10 @@ their own noise, see :mod:`reacher_agent.ddpg.noise`), and all their transitions
 replay buffer and one set of networks. The update reads as in the papers:
 
     q_target = reward + gamma * (1 - terminated) * Q_target(next_obs, actor_target(next_obs))
+
+With ``n_step`` (the replay's), ``reward`` is r_t + gamma r_t+1 + ... + gamma^(k-1) r_t+k-1 over a
+window of k <= n decisions that never crosses the arm's episode end, ``next_obs`` the state after
+it, and gamma^k discounts the bootstrap.
     critic_loss = mse(Q(obs, action), q_target)
     actor_loss = -Q(obs, actor(obs)).mean()
 
@@ -119,8 +123,12 @@ class Learner:
         next_q = self.target_critics[0](next_obs, next_action)
         if self.td3:  # the smaller of the twin targets
             next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
-        # a truncated transition has terminated = 0: its target bootstraps
-        q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
+        # a truncated transition has terminated = 0: its target bootstraps; an n-step one's
+        # reward covers its window, and the bootstrap is discounted by gamma to its length
+        if batch.discount is None:
+            q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
+        else:
+            q_target = reward + self._tensor(batch.discount) * (1.0 - terminated) * next_q
 
         # critic_loss = mse(Q(obs, action), q_target), summed over the critics; its gradient
         q_values, critic_losses = [], []

@@ -1,4 +1,6 @@
-"""Shared experience replay: a numpy ring buffer of float32 transitions from all arms."""
+"""Shared experience replay: a numpy ring buffer of float32 transitions from all arms, sampled as
+one-step transitions or as n-step ones (``n_step``: D4PG's, RLlib's DDPG ``n_step``,
+Stable-Baselines3's n-step replay)."""
 
 from __future__ import annotations
 
@@ -11,34 +13,54 @@ import numpy as np
 class Batch(NamedTuple):
     obs: np.ndarray  # [batch, obs_dim] float32, raw (not normalized)
     action: np.ndarray  # [batch, act_dim] float32
-    reward: np.ndarray  # [batch] float32
-    next_obs: np.ndarray  # [batch, obs_dim] float32
+    reward: np.ndarray  # [batch] float32; n-step: r_t + gamma r_t+1 + ... over the window
+    next_obs: np.ndarray  # [batch, obs_dim] float32: the state the target bootstraps from
     terminated: np.ndarray  # [batch] float32, 1 where the episode ended in a terminal state
+    # [batch] float32 gamma^k, k the window's length (n-step); None: one step, gamma itself
+    discount: np.ndarray | None = None
 
 
 class ReplayBuffer:
     """Fixed-capacity ring buffer; once full, the oldest transitions are overwritten.
 
-    Only terminations are stored: a truncated transition (max step) is kept with
-    ``terminated = 0`` so that its target bootstraps from ``next_obs``.
+    A truncated transition (max step) is kept with ``terminated = 0`` so that its target
+    bootstraps from ``next_obs``; ``ended`` marks the last transition of each arm's episode
+    (a termination, a truncation, or an episode cut short), which an n-step window never
+    crosses.
+
+    Each :meth:`add` stores one decision of every arm, the same number of rows each time, so
+    an arm's next transition is ``stride`` rows on. With ``n_step`` above 1, :meth:`sample`
+    gives each drawn transition the discounted reward of its next ``n_step`` decisions and the
+    state after them: the window stops early at the arm's episode end (a termination then
+    does not bootstrap, a truncation does) and at the newest transition stored, and
+    ``Batch.discount`` is ``gamma`` to the window's length.
 
     Args:
         capacity: most transitions kept (1e6 in the paper's table).
         obs_dim: observation size.
         act_dim: action size.
+        n_step: decisions each sampled target looks ahead (1: today's one-step targets).
+        gamma: the discount, for the n-step rewards.
     """
 
-    FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+    FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "ended")
 
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
+    def __init__(
+        self, capacity: int, obs_dim: int, act_dim: int, n_step: int = 1, gamma: float = 0.99
+    ) -> None:
+        if n_step < 1:
+            raise ValueError(f"n_step must be at least 1, got {n_step}")
         self.capacity = capacity
+        self.n_step, self.gamma = n_step, gamma
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.action = np.zeros((capacity, act_dim), dtype=np.float32)
         self.reward = np.zeros(capacity, dtype=np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.ended = np.zeros(capacity, dtype=np.float32)
         self.position = 0  # where the next transition goes
         self.size = 0
+        self.stride: int | None = None  # rows per add: the arms; known from the first add
 
     def __len__(self) -> int:
         return self.size
@@ -50,26 +72,62 @@ class ReplayBuffer:
         reward: np.ndarray,
         next_obs: np.ndarray,
         terminated: np.ndarray,
+        ended: np.ndarray | None = None,
     ) -> None:
-        """Add one transition per row (one per arm): ``obs`` ``[n, obs_dim]`` and so on."""
+        """Add one decision's transitions, one row per arm: ``obs`` ``[n, obs_dim]`` and so on;
+        ``ended`` ``[n]`` (terminated or truncated) where each arm's episode ended with it
+        (default: where it terminated)."""
         n = len(obs)
         if n > self.capacity:
             raise ValueError(f"cannot add {n} transitions to a buffer of {self.capacity}")
+        if self.stride is None:
+            self.stride = n
+        elif n != self.stride and self.n_step > 1:
+            raise ValueError(
+                f"n-step replay needs one row per arm in every add: {n} rows after {self.stride}"
+            )
         idx = (self.position + np.arange(n)) % self.capacity
         self.obs[idx] = obs
         self.action[idx] = action
         self.reward[idx] = reward
         self.next_obs[idx] = next_obs
         self.terminated[idx] = terminated
+        self.ended[idx] = terminated if ended is None else ended
         self.position = int((self.position + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
+    def end_episodes(self) -> None:
+        """Mark the newest transition of every arm as its episode's last: a new episode begins
+        (after one that ended, or one cut short by a crash, a stop or an evaluation)."""
+        if self.size and self.stride is not None:
+            newest = (self.position - 1 - np.arange(min(self.stride, self.size))) % self.capacity
+            self.ended[newest] = 1.0
+
     def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        """``batch_size`` transitions drawn uniformly, with replacement."""
+        """``batch_size`` transitions drawn uniformly, with replacement (n-step ones with
+        ``n_step`` above 1: the class docstring has the window)."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
-        return Batch(*(getattr(self, name)[idx] for name in self.FIELDS))
+        one_step = (self.obs[idx], self.action[idx], self.reward[idx], self.next_obs[idx],
+                    self.terminated[idx])  # fmt: skip
+        if self.n_step == 1:
+            return Batch(*one_step)
+        stride = self.stride or 1
+        newer = (self.position - 1 - idx) % self.capacity  # rows stored after each drawn one
+        reward = self.reward[idx].astype(np.float64)
+        discount = np.full(batch_size, self.gamma)
+        last = idx.copy()
+        going = self.ended[idx] == 0  # the window goes on past its current step
+        for k in range(1, self.n_step):
+            row = (idx + k * stride) % self.capacity
+            going &= k * stride <= newer
+            reward[going] += discount[going] * self.reward[row[going]]
+            discount[going] *= self.gamma
+            last[going] = row[going]
+            going &= self.ended[row] == 0
+        return Batch(one_step[0], one_step[1], reward.astype(np.float32), self.next_obs[last],
+                     self.terminated[last], discount.astype(np.float32))  # fmt: skip
 
     def filled_bytes(self) -> int:
         """What :meth:`save` writes, in bytes (about)."""
@@ -83,14 +141,22 @@ class ReplayBuffer:
                 f,
                 capacity=np.int64(self.capacity),
                 position=np.int64(self.position),
+                stride=np.int64(self.stride or 0),
                 **{name: getattr(self, name)[filled] for name in self.FIELDS},
             )
 
     def load(self, path: Path) -> None:
-        """Read what :meth:`save` wrote; the capacity and sizes must match this buffer."""
+        """Read what :meth:`save` wrote; the capacity and sizes must match this buffer. A file
+        of a version before n-step targets has no ``ended``: its truncations are unknown, and
+        only its terminations are taken as episode ends."""
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays = {name: data[name] for name in (*self.FIELDS, "capacity", "position")}
+                arrays = {name: data[name] for name in data.files}
+                arrays.setdefault("ended", arrays["terminated"])
+                arrays.setdefault("stride", np.int64(0))
+                missing = {*self.FIELDS, "capacity", "position"} - set(arrays)
+                if missing:
+                    raise KeyError(f"no {', '.join(sorted(missing))}")
         except (OSError, ValueError, KeyError, EOFError) as error:
             raise ValueError(
                 f"{path} is not a replay buffer file this version wrote: {error}"
@@ -108,3 +174,4 @@ class ReplayBuffer:
             target[:size] = arrays[name]
         self.size = size
         self.position = int(arrays["position"])
+        self.stride = int(arrays["stride"]) or None

@@ -72,9 +72,13 @@ class StoreOnly:
     def __init__(self, replay: ReplayBuffer) -> None:
         self.replay = replay
 
+    def begin_episode(self) -> None:
+        """A new episode begins: what the replay holds of every arm's last one has ended."""
+        self.replay.end_episodes()
+
     def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
         """Store one decision's transitions ``[n_arms, ...]``; the losses of updates made."""
-        self.replay.add(obs, actions, step.reward, step.obs, step.terminated)
+        _store(self.replay, obs, actions, step)
         return []
 
 
@@ -90,12 +94,16 @@ class StoreAndLearn:
     threads: Ticks | None = None
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
 
+    def begin_episode(self) -> None:
+        """A new episode begins: what the replay holds of every arm's last one has ended."""
+        self.replay.end_episodes()
+
     def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
         return self.learn(self.store(obs, actions, step))
 
     def store(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> int:
         """Store one decision's transitions; the number of updates now due."""
-        self.replay.add(obs, actions, step.reward, step.obs, step.terminated)
+        _store(self.replay, obs, actions, step)
         self.learner.observe(step.obs)
         self.decisions_done += 1
         return self.schedule.updates_due(self.decisions_done, len(self.replay))
@@ -116,6 +124,11 @@ class StoreAndLearn:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.rng.bit_generator.state = state["rng"]
         self.decisions_done = int(state["decisions_done"])
+
+
+def _store(replay: ReplayBuffer, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> None:
+    ended = step.terminated | step.truncated
+    replay.add(obs, actions, step.reward, step.obs, step.terminated, ended)
 
 
 @runtime_checkable
@@ -161,7 +174,7 @@ def run_episode(
         assert isinstance(env, StepsApart), "a pipelined episode needs step_async/step_wait"
         return _run_pipelined_episode(env, policy, seed, learning, on_step, options)
     clock = time.perf_counter
-    obs, result = _start_episode(env, policy, seed, options)
+    obs, result = _start_episode(env, policy, seed, options, learning)
     scores = result.scores
     losses: list[dict] = []
     while True:
@@ -201,7 +214,7 @@ def _run_pipelined_episode(
     """:func:`run_episode` with each step beside the updates due before it. ``env_time`` is
     then the time spent sending actions and waiting for the answer after the updates."""
     clock = time.perf_counter
-    obs, result = _start_episode(env, policy, seed, options)
+    obs, result = _start_episode(env, policy, seed, options, learning)
     scores = result.scores
     losses: list[dict] = []
     due = 0  # updates due after the decision before, not made yet
@@ -242,12 +255,18 @@ def _run_pipelined_episode(
 
 
 def _start_episode(
-    env: ArmsEnv, policy: Policy, seed: int | None, options: Mapping[str, float] | None
+    env: ArmsEnv,
+    policy: Policy,
+    seed: int | None,
+    options: Mapping[str, float] | None,
+    learning: StoreOnly | StoreAndLearn | None,
 ) -> tuple[np.ndarray, EpisodeResult]:
-    """Reset the environment (with the episode's parameters, if any) and the policy; the first
-    observations and an empty result."""
+    """Reset the environment (with the episode's parameters, if any) and the policy, and tell
+    ``learning`` that an episode begins; the first observations and an empty result."""
     obs = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
     policy.reset()
+    if learning is not None:
+        learning.begin_episode()
     return obs, EpisodeResult(scores=np.zeros(env.num_arms), decisions=0)
 
 

@@ -175,7 +175,7 @@ def train(
             NoiseSchedule(d.ou_sigma, d.ou_sigma_decay, d.ou_sigma_min),
             rng(seed, Stream.WARMUP),
         )
-        replay = ReplayBuffer(d.buffer_size, env.obs_dim, env.act_dim)
+        replay = ReplayBuffer(d.buffer_size, env.obs_dim, env.act_dim, d.n_step, d.gamma)
         schedule = UpdateSchedule(d.update_every, d.gradient_steps, d.learning_starts, d.batch_size)
         learning = StoreAndLearn(learner, replay, schedule, rng(seed, Stream.REPLAY), threads)
         conditions = None
