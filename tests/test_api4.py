@@ -168,10 +168,14 @@ def test_reset_parameters_reach_the_build_and_one_it_lacks_is_named(build):
         env.close()
     # the spec's other keys at their defaults are what a build without them does
     UnityReacher(build, base_port=free_port(), env_params={"gravity": 9.81}).close()
+    port = free_port()
     with pytest.raises(UnityBuildError) as error:
-        UnityReacher(build, base_port=free_port(), env_params={"gravity": 12.0})
+        UnityReacher(build, base_port=port, env_params={"gravity": 12.0})
     assert "has no environment parameter gravity" in str(error.value)
     assert "its reset parameters: goal_size, goal_speed" in str(error.value)
+    # the build it cannot train on was told to quit, and did
+    left = subprocess.run(["pgrep", "-f", "--", f"--port {port}"], capture_output=True)
+    assert left.returncode == 1, left.stdout
 
 
 # -- through reacher-train -----------------------------------------------------------------

@@ -10,6 +10,7 @@ its new episode's first observation starts the next :meth:`UnityReacher.reset`, 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Mapping
@@ -33,6 +34,7 @@ from unity_env.arms import (
     check_actions,
 )
 from unity_env.launch import (
+    CLOSE_WAIT,
     PROTOCOLS,
     Player,
     check_build,
@@ -54,7 +56,6 @@ from unity_env.player_port import (
 )
 from unity_env.spec import OBS_DIM, OBS_SCALE, EnvParams
 
-CLOSE_WAIT = 5  # seconds a closed build gets to exit before it is killed
 PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
 MOVES = 20  # worker ids a restart tries after its own
 
@@ -87,9 +88,9 @@ class EditorStopped(EnvironmentFault):
 class UnityReacher:
     """A Unity Reacher build, or the Unity Editor in Play mode, as an :class:`ArmsEnv`.
 
-    It speaks either protocol a Reacher player may: communication API 1.x (ML-Agents Release 1
-    and later, through mlagents-envs) or ML-Agents 0.4's API-4 (the 2018 Udacity Reacher,
-    :mod:`unity_env.api4`). With ``protocol="auto"`` the player's first message decides.
+    It speaks either protocol a Reacher player may (``protocol``: ``auto``, the player's first
+    message decides; ``api1``, communication API 1.x, ML-Agents Release 1 and later, through
+    mlagents-envs; ``api4``, ML-Agents 0.4, the 2018 Udacity Reacher, :mod:`unity_env.api4`).
 
     Args:
         file_name: the build's executable; ``None`` waits for the Unity Editor to press Play.
@@ -104,11 +105,9 @@ class UnityReacher:
         seed: the build's random seed (Unity seeds once, at launch).
         log_folder: where the build's log (``Player-<worker_id>.log``) goes.
         quality_level, width, height: engine settings, for builds with graphics.
-        bind: the address the trainer listens on for the build: loopback by default. Any
-            other address lets every machine that reaches the port connect as the build.
-        protocol: ``auto``, ``api1`` or ``api4``.
-        port: a port already open for the Editor (its opener has told the user to press
-            Play); used for the first connection.
+        bind: the address the trainer listens on: loopback by default; any other lets every
+            machine that reaches the port connect as the build.
+        port: the Editor's port, opened (and announced) already, for the first connection.
     """
 
     def __init__(
@@ -252,8 +251,7 @@ class UnityReacher:
     def close(self) -> None:
         if self._env is not None:
             try:
-                # mlagents-envs waits timeout_wait (60 s) for the build to exit; a stopped run
-                # has Docker's 10 s grace in all, so the build gets a few seconds, then is killed
+                # a few seconds to exit (a stopped run has Docker's 10 s in all), then killed
                 self._env.shut_down(min(CLOSE_WAIT, self.timeout_wait))
             except UnityEnvironmentException:
                 pass
@@ -268,11 +266,9 @@ class UnityReacher:
             raise EditorStopped(f"{self.name} cannot be started again by the trainer; "
                                 f"{self._play_again}")  # fmt: skip
         if self._env is not None:
-            try:
+            with contextlib.suppress(Exception):  # what is left of it
                 self._env.shut_down(0)
-            except Exception:
-                pass
-            self._env = None
+        self._env = None
         self._params_to_send = self.params.as_dict()
         deadline = time.monotonic() + PORT_WAIT
         while True:
@@ -318,10 +314,14 @@ class UnityReacher:
         )  # fmt: skip
         self.launches += 1
         self.about = describe(self.name, first, self._env)
-        self._send_params()
-        self._call(self._env.reset)
-        self._read_spec()
-        self._next_obs = self._decision_obs(require_all=True)
+        try:
+            self._send_params()
+            self._call(self._env.reset)
+            self._read_spec()
+            self._next_obs = self._decision_obs(require_all=True)
+        except BaseException:  # a build it cannot train on: never left running
+            self.close()
+            raise
         self._done = np.ones(self.num_arms, dtype=bool)
 
     @property
