@@ -23,7 +23,7 @@ import torch  # noqa: E402
 
 from reacher_agent.config import build_config  # noqa: E402
 from reacher_agent.consensus import plan_evaluation, split_voters  # noqa: E402
-from reacher_agent.ddpg import Learner, ReplayBuffer  # noqa: E402
+from reacher_agent.ddpg import Learner, Profiled, ReplayBuffer  # noqa: E402
 from reacher_agent.training.environments import make_arms_env  # noqa: E402
 from reacher_agent.training.rollouts import CandidateRollouts  # noqa: E402
 from unity_env.spec import OBS_SCALE  # noqa: E402
@@ -33,7 +33,7 @@ def functional_call_policy(learner: Learner):
     """The policy of given parameters by functional_call on the live actor (the old way)."""
 
     def policy_with(params):
-        actor = {k.removeprefix("actor."): v for k, v in params.items()}
+        actor = params.actor
 
         @torch.no_grad()
         def act(obs):
@@ -54,9 +54,9 @@ def main() -> None:
     env = make_arms_env(config)
     learner = Learner(config.ddpg, 33, 4, OBS_SCALE, torch.device("cpu"), seed=0)
     replay = ReplayBuffer(config.ddpg.buffer_size, 33, 4)
-    base = learner.profiled_parameters("actor")
+    base = learner.profiled("actor")
     with torch.no_grad():  # three different candidates, as in a round
-        candidates = {name: {k: v + 0.01 * i for k, v in base.items()}
+        candidates = {name: Profiled(actor={k: v + 0.01 * i for k, v in base.actor.items()})
                       for i, name in enumerate(("old", "new", "mix"))}  # fmt: skip
     plan = plan_evaluation(split_voters(20, 5), 3, 5)
     ways = {"policy_with": learner.policy_with, "functional_call": functional_call_policy(learner)}

@@ -16,7 +16,7 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
   filled replay buffer, then ``Learner.update``;
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
 - ``update, autograd``: the same update with its gradients taken by ``loss.backward()``
-  (``tests/test_backprop.py``'s ``autograd_update``, the same bits): what the hand-written
+  (``reacher_agent.ddpg.autograd``, the same bits): what the hand-written
   gradients save;
 - ``update, torch.optim``: the same with ``torch.optim.Adam(fused=True)`` in place of the
   learner's ``FusedAdam`` (the same kernel and bits; what torch.optim's wrapper costs);
@@ -41,7 +41,6 @@ import itertools
 import statistics
 import sys
 import time
-from pathlib import Path
 
 from reacher_agent.training import cpu_paths
 
@@ -52,11 +51,9 @@ if __name__ == "__main__":  # the program chooses the code paths, before torch l
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
-from test_backprop import autograd_update  # the update by autograd, as the tests check it
-
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner, ReplayBuffer, backprop
+from reacher_agent.ddpg.autograd import autograd_update
 from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE
 
 

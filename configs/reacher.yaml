@@ -85,7 +85,8 @@ profiling:               # reward profiling with consensus voting (see the READM
     beta: [2.0, 2.0]
     clip: [0.75, 0.9]
   scope: actor           # actor | actor_critic
-  restore: parameters    # parameters | full: with them the targets and Adam moments
+  restore: null          # parameters | full: with them the targets and Adam moments; null:
+                         # parameters with scope actor, full with actor_critic
   old_margin: 0.0        # old is kept only if it scores this much better (0: on a tie too)
   final_episodes: 2      # the last round, before Reacher.onnx is written: episodes per
                          # candidate (the last policy, the last accepted one); 0: none

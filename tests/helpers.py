@@ -1,6 +1,8 @@
-"""What the test files share: the console scripts' folder, a small and fast training
-configuration, ``train()`` through ``reacher-train``, and readers of a run's records. (Helpers,
-not fixtures: they are plain functions the tests call.)"""
+"""What the test files share (no test file imports another): the console scripts' folder, a
+small and fast training configuration, ``train()`` through ``reacher-train``, readers of a
+run's records, its recording and its TensorBoard files, a small learner and random batches, a
+crashing build, a cloned policy. (Helpers, not fixtures: plain functions the tests call; what
+they need of torch, rerun or TensorBoard is imported when they are called.)"""
 
 import os
 import shlex
@@ -64,3 +66,175 @@ def curve(run_dir):
 
 def records_exist(run_dir):
     return (run_dir / "metrics.jsonl").exists() and bool(records(run_dir))
+
+
+# -- a small learner, random transitions, and a deep comparison of states ------------------
+
+OBS, ACT = 6, 2  # the sizes of small_learner's networks and random_batch's transitions
+
+
+def small_learner(algorithm="ddpg", **kw):
+    """A Learner of ``[16]`` hidden units on OBS observations and ACT actions (``kw``: more of
+    ``DDPGConfig``'s values)."""
+    import numpy as np
+    import torch
+
+    from reacher_agent.config import DDPGConfig
+    from reacher_agent.ddpg.learner import Learner
+
+    config = DDPGConfig(algorithm=algorithm, actor_hidden=[16], critic_hidden=[16], **kw)
+    return Learner(config, OBS, ACT, np.full(OBS, 2.0, np.float32), torch.device("cpu"), seed=0)
+
+
+def random_batch(n=32, seed=0, terminated=0.0):
+    """``n`` random transitions of OBS observations and ACT actions (one-step)."""
+    import numpy as np
+
+    from reacher_agent.ddpg.replay import Batch
+
+    rng = np.random.default_rng(seed)
+    f = np.float32
+    return Batch(
+        rng.standard_normal((n, OBS)).astype(f),
+        rng.uniform(-1, 1, (n, ACT)).astype(f),
+        rng.uniform(0, 0.04, n).astype(f),
+        rng.standard_normal((n, OBS)).astype(f),
+        np.full(n, terminated, dtype=f),
+    )
+
+
+def assert_same(a, b, path="state"):
+    """Nested dicts, lists and tensors equal bit for bit (``path`` names where they differ)."""
+    import torch
+
+    if isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), path
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            assert_same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{path}[{i}]")
+    else:
+        assert a == b, path
+
+
+# -- a crashing build -----------------------------------------------------------------------
+
+
+def dying_build(tmp_path, after_steps):
+    """A test double of a crashing player around the real stand-in build: its first launch
+    dies (exit 1, no goodbye) after ``after_steps`` steps, mid-episode; later launches run
+    normally."""
+    marker = tmp_path / "crashed-once"
+    script = tmp_path / "Dying.x86_64"
+    script.write_text(
+        f"#!{sys.executable}\n"
+        "import os, sys\n"
+        "from unity_env import standin_build\n"
+        f"if not os.path.exists({str(marker)!r}):\n"
+        f"    open({str(marker)!r}, 'w').close()\n"
+        "    step, steps = standin_build.StandinPlayer._step, [0]\n"
+        "    def dying(self, rl_input):\n"
+        "        steps[0] += 1\n"
+        f"        if steps[0] > {after_steps}:\n"
+        "            os._exit(1)\n"
+        "        return step(self, rl_input)\n"
+        "    standin_build.StandinPlayer._step = dying\n"
+        "sys.exit(standin_build.main())\n"
+    )
+    script.chmod(0o755)
+    return script
+
+
+# -- a skilled policy without training ------------------------------------------------------
+
+
+def cloned_actor(learner, seed=0):
+    """Fit ``learner``'s actor to the scripted controller's actions (behaviour cloning, 1000
+    steps, a few seconds): a policy that scores about 37 of 40, what a trained one scores,
+    without training (3000 steps scored no better)."""
+    import numpy as np
+    import torch
+
+    from unity_env.scripted import ReachController
+    from unity_env.standin import StandinReacher
+
+    env, controller, rng = StandinReacher(20), ReachController(), np.random.default_rng(seed)
+    observations, actions = [], []
+    for episode in range(2):
+        obs = env.reset(seed=episode)
+        for _ in range(1000):
+            target = np.clip(controller(obs), -1, 1)
+            observations.append(obs)
+            actions.append(target)
+            obs = env.step(np.clip(target + rng.normal(0, 0.3, target.shape), -1, 1)).obs
+    x = torch.as_tensor(np.concatenate(observations), dtype=torch.float32)
+    y = torch.as_tensor(np.concatenate(actions), dtype=torch.float32)
+    optimizer = torch.optim.Adam(learner.actor.parameters(), lr=1e-3)
+    generator = torch.Generator().manual_seed(seed)
+    threads = torch.get_num_threads()
+    # one thread: beside the other worker's test, two spinning OpenMP threads collapse (this
+    # fit took 93 s instead of 16 beside a training test)
+    torch.set_num_threads(1)
+    try:
+        for _ in range(1000):
+            batch = torch.randint(0, len(x), (256,), generator=generator)
+            loss = ((learner.actor(learner.normalizer(x[batch])) - y[batch]) ** 2).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+    finally:
+        torch.set_num_threads(threads)
+
+
+# -- a run's recording and TensorBoard files, read back -------------------------------------
+
+
+def recording(path):
+    """A Rerun recording: entity path -> list of (episode, values) rows, and its reader."""
+    import rerun.chunk as rc
+
+    reader = rc.RrdReader(path)
+    rows: dict[str, list] = {}
+    for chunk in reader.stream().to_chunks():
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if "episode" not in names:
+            continue
+        value_col = next((n for n in names if n.endswith((":scalars", ":text", ":strips"))), None)
+        if value_col is None:
+            value_col = next(n for n in names if ":" in n)
+        for ep, value in zip(
+            batch.column("episode").to_pylist(), batch.column(value_col).to_pylist(), strict=True
+        ):
+            rows.setdefault(chunk.entity_path, []).append((ep, value))
+    return rows, reader
+
+
+def view_names(reader):
+    """The display names of the views in a recording's default blueprint."""
+    [blueprint] = reader.blueprints()
+    names = set()
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:display_name" in batch.schema.names:
+            for value in batch.column("ViewBlueprint:display_name").to_pylist():
+                names.update(value or [])
+    return names
+
+
+def tensorboard_events(folder):
+    """TensorBoard's own reader over an event-file folder, everything loaded."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    everything = {"scalars": 0, "histograms": 0, "tensors": 0}
+    events = EventAccumulator(str(folder), size_guidance=everything)
+    events.Reload()
+    return events
+
+
+def scalars(events, tag):
+    return [(e.step, e.value) for e in events.Scalars(tag)]

@@ -6,7 +6,8 @@ import sys
 
 import pytest
 import torch
-from test_learner import batch, make
+from helpers import random_batch as batch
+from helpers import small_learner as make
 
 from reacher_agent.ddpg.adam import FusedAdam
 
@@ -87,7 +88,7 @@ def test_training_a_learner_does_not_import_torch_dynamo():
     # torch.optim's optimizers import it (1-2 s of every run's start-up)
     code = (
         "import sys\n"
-        "from test_learner import batch, make\n"
+        "from helpers import random_batch as batch, small_learner as make\n"
         "learner = make('td3')\n"
         "for i in range(3): learner.update(batch(seed=i))\n"
         "learner.act(batch().obs)\n"

@@ -4,50 +4,15 @@ for whole DDPG and TD3 updates against the same update taken by autograd."""
 import numpy as np
 import pytest
 import torch
-from test_learner import OBS, batch
+from helpers import OBS
+from helpers import random_batch as batch
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import backprop, networks
-from reacher_agent.ddpg.learner import Learner, soft_update
+from reacher_agent.ddpg.autograd import autograd_update
+from reacher_agent.ddpg.learner import Learner
 from reacher_agent.ddpg.networks import mlp
-
-
-def autograd_update(self, b):
-    """Learner.update as it was before the gradients were written out: autograd's."""
-    cfg = self.config
-    obs = self.normalizer(self._tensor(b.obs))
-    next_obs = self.normalizer(self._tensor(b.next_obs))
-    action, terminated = self._tensor(b.action), self._tensor(b.terminated)
-    reward = self._tensor(b.reward) * cfg.reward_scale
-    with torch.no_grad():
-        next_action = self.target_actor(next_obs)
-        if self.td3:
-            noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
-            noise = (noise * cfg.target_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
-            next_action = (next_action + noise).clamp(-1.0, 1.0)
-        next_q = self.target_critics[0](next_obs, next_action)
-        if self.td3:
-            next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
-        q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
-    q_values = [critic(obs, action) for critic in self.critics]
-    critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
-    self.critic_optimizer.zero_grad()
-    critic_loss.backward()
-    self.critic_optimizer.step()
-    self.updates += 1
-    metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].detach().mean().item()}
-    if self.updates % (cfg.policy_delay if self.td3 else 1) == 0:
-        self.critics[0].requires_grad_(False)
-        actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
-        self.actor_optimizer.zero_grad()
-        actor_loss.backward()
-        self.actor_optimizer.step()
-        self.critics[0].requires_grad_(True)
-        for target, source in (self.target_actor, self.actor), (self.target_critics, self.critics):
-            soft_update(list(target.parameters()), list(source.parameters()), cfg.tau)
-        metrics["actor_loss"] = actor_loss.item()
-    return metrics
 
 
 @pytest.mark.parametrize("sizes", [[7, 1], [7, 16, 1], [37, 40, 30, 1], [33, 40, 30, 20, 4]])
@@ -118,6 +83,8 @@ def test_whole_updates_are_autograds_bit_for_bit(algorithm, normalization, devic
 
     for i in range(40):
         b = batch(seed=i, terminated=float(i % 7 == 0))
+        if i % 3 == 1:  # an n-step batch: gamma to each window's length discounts its bootstrap
+            b = b._replace(discount=(0.99 ** (1 + i % 5) * np.ones(len(b.reward))).astype("f4"))
         ours.observe(b.obs)
         theirs.observe(b.obs)
         same(ours.update(b), autograd_update(theirs, b), ("metrics", i))

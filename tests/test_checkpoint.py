@@ -68,7 +68,7 @@ def test_foreign_files_are_refused(tmp_path):
         ckpt.load_checkpoint(tmp_path / "other.pt")
     torch.save({"format": ckpt.FORMAT, "version": 99}, tmp_path / "future.pt")
     with pytest.raises(
-        ckpt.CheckpointError, match="format version 99; this reacher-agent reads versions 1 and 2"
+        ckpt.CheckpointError, match="format version 99; this reacher-agent reads versions 1 to 3"
     ):
         ckpt.load_checkpoint(tmp_path / "future.pt")
     with pytest.raises(ckpt.CheckpointError, match="state.pt is missing"):
@@ -96,6 +96,23 @@ def test_a_version_1_checkpoint_is_read_in_todays_layout():
     assert state["trainer"]["episode"] == 2 and state["trainer"]["recording_id"] is None
     assert set(state["policy"]) == {"noise", "warmup_rng"}
     assert state["learning"]["decisions_done"] == 2000 and state["profiler"]["rounds"] == 2
+    # its profiler's snapshot, one flat dict of "actor.net.0.weight" keys then, by part now
+    accepted = state["profiler"]["accepted"]
+    assert set(accepted) == {"actor"} and "net.0.weight" in accepted["actor"]
+
+
+def test_a_version_2_snapshot_of_a_full_restore_is_read_by_part(tmp_path):
+    flat = {"actor.net.0.weight": torch.ones(2), "critics.0.net.0.weight": torch.ones(3),
+            "target_actor.net.0.weight": torch.ones(2), "actor_optimizer.0.step": torch.ones(()),
+            "critic_optimizer.0.exp_avg": torch.ones(3)}  # fmt: skip
+    torch.save({"format": ckpt.FORMAT, "version": 2, "profiler": {"rounds": 1, "accepted": flat}},
+               tmp_path / "state.pt")  # fmt: skip
+    accepted = ckpt.load_checkpoint(tmp_path)["profiler"]["accepted"]
+    assert {part: sorted(tensors) for part, tensors in accepted.items()} == {
+        "actor": ["net.0.weight"], "critics": ["0.net.0.weight"],
+        "target_actor": ["net.0.weight"], "actor_moments": ["0.step"],
+        "critic_moments": ["0.exp_avg"],
+    }  # fmt: skip
 
 
 def test_a_version_1_checkpoint_missing_a_part_is_refused(tmp_path):

@@ -160,8 +160,8 @@ def test_a_build_is_sent_each_episodes_values_before_its_reset(tmp_path):
 
 
 def test_the_dashboards_draw_the_values_and_the_lessons(tmp_path):
-    from test_rerun import recording, view_names
-    from test_tensorboard import read, scalars
+    from helpers import recording, scalars, view_names
+    from helpers import tensorboard_events as read
 
     sized = "env.params.goal_size={sampler_type: uniform, sampler_parameters: {min_value: 2, max_value: 8}}"  # noqa: E501
     train(tmp_path, "--run-id", "d", "--episodes", "3", "--set", SAMPLED, "--set", sized,

@@ -155,3 +155,25 @@ def test_pipeline_takes_true_false_or_auto():
     assert Config().train.pipeline == "auto"
     with pytest.raises(ConfigError, match="train.pipeline: must be true, false or auto"):
         build_config({"train": {"pipeline": "sometimes"}})
+
+
+@pytest.mark.parametrize(
+    "profiling, restore, warned",
+    [
+        ({}, "parameters", False),
+        ({"scope": "actor_critic"}, "full", False),  # the study's: full goes with actor_critic
+        ({"scope": "actor_critic", "restore": None}, "full", False),
+        ({"scope": "actor", "restore": "full"}, "full", False),
+        ({"scope": "actor_critic", "restore": "parameters"}, "parameters", True),  # asked for
+    ],
+)
+def test_restore_follows_the_scope_unless_asked_and_asking_for_parameters_warns(
+    profiling, restore, warned
+):
+    config = build_config({"profiling": profiling})
+    assert config.profiling.restore == restore
+    assert bool(config.warnings) == warned
+    if warned:
+        assert "30-35 points lower (8 of 8 rounds" in config.warnings[0]
+    # what a run writes out and resumes from says the same
+    assert build_config(config.to_dict()).profiling.restore == restore

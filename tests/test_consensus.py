@@ -1,28 +1,23 @@
-"""Reward profiling: voting and tie rules (property tests), snapshots, mixing, the evaluation
-assignment and profiling rounds with a fake evaluator."""
-
-import io
+"""Reward profiling: voting and tie rules (property tests), the evaluation assignment, the
+mixing weight, and profiling rounds with a fake evaluator (what the learner's snapshots hold:
+test_profiled)."""
 
 import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_learner import OBS, batch
 
-from reacher_agent.config import DDPGConfig
 from reacher_agent.consensus import (
     VARIANT_CANDIDATES,
     MixLambda,
     RewardProfiler,
     Scored,
-    mix,
     plan_evaluation,
-    snapshot,
     split_voters,
     vote,
 )
-from reacher_agent.ddpg.learner import Learner
+from reacher_agent.ddpg import Profiled
 
 # -- voting ---------------------------------------------------------------------------------
 
@@ -142,61 +137,6 @@ def test_a_round_with_20_arms_costs_4_episodes_not_15():
     assert plan.episodes == 4 < 3 * 5
 
 
-# -- snapshots and mixing on real networks ---------------------------------------------------
-
-
-def learner():
-    config = DDPGConfig(actor_hidden=[8], critic_hidden=[8])
-    return Learner(config, 5, 2, np.ones(5, dtype=np.float32), torch.device("cpu"), seed=0)
-
-
-def test_snapshots_are_copies_the_learner_cannot_change():
-    live = learner()
-    old = snapshot(live.profiled_parameters("actor"))
-    frozen = {k: v.clone() for k, v in old.items()}
-    with torch.no_grad():
-        for p in live.actor.parameters():
-            p.add_(1.0)
-    for name, tensor in old.items():
-        assert torch.equal(tensor, frozen[name])
-    # and the learner's own copy method hands out copies too
-    copy = live.profiled_parameters("actor")
-    with torch.no_grad():
-        next(live.actor.parameters()).mul_(0)
-    assert not torch.equal(copy["actor.net.0.weight"], live.actor.net[0].weight)
-
-
-def test_mix_is_lambda_new_plus_one_minus_lambda_old_on_real_networks():
-    a, b = learner(), learner()
-    with torch.no_grad():
-        for p in b.actor.parameters():
-            p.add_(torch.randn_like(p))
-    old, new = a.profiled_parameters("actor"), b.profiled_parameters("actor")
-    mixed = mix(new, old, 0.8)
-    for name in old:
-        torch.testing.assert_close(mixed[name], 0.8 * new[name] + 0.2 * old[name])
-    torch.testing.assert_close(mix(new, old, 1.0)["actor.net.0.weight"], new["actor.net.0.weight"])
-    # the mixed actor acts like a real network
-    obs = np.random.default_rng(0).standard_normal((3, 5)).astype(np.float32)
-    assert a.policy_with(mixed)(obs).shape == (3, 2)
-    assert np.array_equal(a.policy_with(old)(obs), a.act(obs))  # the same bits
-    with pytest.raises(ValueError, match="different networks"):
-        mix(new, a.profiled_parameters("actor_critic"), 0.5)
-
-
-def test_actor_critic_scope_covers_both_and_loads_back():
-    live = learner()
-    both = live.profiled_parameters("actor_critic")
-    assert any(k.startswith("actor.") for k in both) and any(k.startswith("critics.") for k in both)
-    other = learner()
-    with torch.no_grad():
-        for p in [*other.actor.parameters(), *other.critics.parameters()]:
-            p.mul_(3.0)
-    other.load_profiled_parameters(both)
-    for k, v in other.profiled_parameters("actor_critic").items():
-        assert torch.equal(v, both[k])
-
-
 def test_lambda_fixed_or_beta_clipped():
     rng = np.random.default_rng(0)
     assert MixLambda(fixed=0.8).draw(rng) == 0.8
@@ -217,21 +157,26 @@ class FakeRollouts:
     def __call__(self, candidates, plan, round_):
         self.calls.append((round_, sorted(candidates), plan.episodes))
         returns = {
-            name: [[float(params["w"][0])] * self.e for _ in range(plan.voters)]
+            name: [[float(params.actor["w"][0])] * self.e for _ in range(plan.voters)]
             for name, params in candidates.items()
         }
         return Scored(returns, episodes=plan.episodes, decisions=1000 * plan.episodes)
 
 
+def weights(w):
+    """Parameters of one weight, as the learner's snapshots hold them."""
+    return Profiled(actor={"w": torch.tensor([w])})
+
+
 def make_profiler(variant, start, lam=0.5, arms=20, voters=5):
-    box = {"params": {"w": torch.tensor([start])}}
+    box = {"params": weights(start)}
     rollouts = FakeRollouts()
     profiler = RewardProfiler(
         variant, 50, num_arms=arms, voters=voters, eval_episodes=5,
         mix_lambda=MixLambda(fixed=lam), rng=np.random.default_rng(0),
-        get_params=lambda: box["params"],
-        set_params=lambda p: box.__setitem__("params", snapshot(p)),
-        rollouts=rollouts,
+        get_params=lambda: box["params"].copy(),
+        set_params=lambda p: box.__setitem__("params", p.copy()),
+        from_state_dict=Profiled.from_state_dict, rollouts=rollouts,
     )  # fmt: skip
     return profiler, box, rollouts
 
@@ -240,18 +185,18 @@ def make_profiler(variant, start, lam=0.5, arms=20, voters=5):
 def test_a_better_new_policy_is_taken_and_a_worse_one_refused(variant):
     profiler, box, evaluator = make_profiler(variant, start=10.0)
     assert not profiler.due(49) and profiler.due(50) and not profiler.due(0)
-    box["params"] = {"w": torch.tensor([30.0])}  # the learner improved
+    box["params"] = weights(30.0)  # the learner improved
     result = profiler.run_round(50)
     episodes = {"lookback": 3, "mixup": 3, "three_points": 4}[variant]  # the plan, 20 arms
     assert evaluator.calls[-1] == (1, sorted(VARIANT_CANDIDATES[variant]), episodes)
     expected = {"lookback": "new", "mixup": "mix", "three_points": "new"}[variant]
     assert result.vote.winner == expected
-    accepted = float(box["params"]["w"][0])
+    accepted = float(box["params"].actor["w"][0])
     assert accepted == {"new": 30.0, "mix": 20.0}[expected]
-    box["params"] = {"w": torch.tensor([-5.0])}  # then it collapsed
+    box["params"] = weights(-5.0)  # then it collapsed
     result = profiler.run_round(100)
     assert result.vote.winner == "old"
-    assert float(box["params"]["w"][0]) == accepted  # the collapse is undone
+    assert float(box["params"].actor["w"][0]) == accepted  # the collapse is undone
     assert result.vote.ballots["old"] == 5 and result.eval_episodes == episodes
 
 
@@ -260,11 +205,11 @@ def test_three_points_takes_the_mix_when_it_is_best():
     # new is worse than old, the mix is better than both? With a linear score the mix lies
     # between, so make the score peak in the middle.
     profiler.rollouts = lambda c, plan, r: Scored(
-        {n: [[-abs(float(p["w"][0]) - 15.0)]] * 5 for n, p in c.items()}, 4, 4000
+        {n: [[-abs(float(p.actor["w"][0]) - 15.0)]] * 5 for n, p in c.items()}, 4, 4000
     )
-    box["params"] = {"w": torch.tensor([22.0])}
+    box["params"] = weights(22.0)
     assert profiler.run_round(50).vote.winner == "mix"
-    assert float(box["params"]["w"][0]) == 16.0
+    assert float(box["params"].actor["w"][0]) == 16.0
 
 
 def test_vanilla_never_evaluates_and_needs_no_voters():
@@ -280,11 +225,11 @@ def test_the_profiler_checks_that_every_voter_has_an_arm_of_its_own():
 
 def test_profiler_state_round_trip():
     profiler, box, _ = make_profiler("three_points", start=10.0)
-    box["params"] = {"w": torch.tensor([30.0])}
+    box["params"] = weights(30.0)
     profiler.run_round(50)
     twin, _, _ = make_profiler("three_points", start=0.0)
     twin.load_state_dict(profiler.state_dict())
-    assert twin.rounds == 1 and torch.equal(twin.accepted["w"], profiler.accepted["w"])
+    assert twin.rounds == 1 and torch.equal(twin.accepted.actor["w"], profiler.accepted.actor["w"])
 
 
 def test_an_old_margin_keeps_old_only_when_it_is_that_much_better():
@@ -298,146 +243,3 @@ def test_an_old_margin_keeps_old_only_when_it_is_that_much_better():
     assert vote(split).winner == "old" and vote(split).ballots == {"old": 2, "new": 2}
     # a tie in ballots: old kept only if it scores the margin better overall
     assert vote(split, old_margin=0.5).winner == "new"
-
-
-# -- restore: full (the learner state that went on with the parameters) ---------------------
-
-
-def updated_learner(steps, algorithm="ddpg", seed=0):
-    config = DDPGConfig(algorithm=algorithm, actor_hidden=[8], critic_hidden=[8], policy_delay=2)
-    live = Learner(config, OBS, 2, np.ones(OBS, dtype=np.float32), torch.device("cpu"), seed=0)
-    train(live, steps, seed)
-    return live
-
-
-def train(live, steps, seed):
-    for i in range(steps):
-        live.update(batch(16, seed=1000 * seed + i))  # test_learner's random transitions
-
-
-def rewound(live):
-    """What a full restore of scope actor_critic rewinds: the learner's state but for the
-    observation statistics, the sampling generator and the update count, which go on."""
-    state = live.state_dict()
-    return {k: v for k, v in state.items() if k not in ("normalizer", "generator", "updates")}
-
-
-def assert_same(a, b, path="state"):
-    if isinstance(a, torch.Tensor):
-        assert torch.equal(a, b), path
-    elif isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for k in a:
-            assert_same(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, list | tuple):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            assert_same(x, y, f"{path}[{i}]")
-    else:
-        assert a == b, path
-
-
-def profiler_of(live, scope, restore, winners):
-    """A three-points profiler over ``live`` whose rollouts let ``winners`` (one a round) win."""
-    rounds = iter(winners)
-
-    def rollouts(candidates, plan, number):
-        best = next(rounds)
-        return Scored({n: [[1.0 if n == best else 0.0]] * plan.voters for n in candidates}, 4, 4000)
-
-    return RewardProfiler(
-        "three_points", 50, num_arms=20, voters=5, eval_episodes=5,
-        mix_lambda=MixLambda(fixed=0.8), rng=np.random.default_rng(0),
-        get_params=lambda: live.profiled_parameters(scope, restore),
-        set_params=live.load_profiled_parameters, rollouts=rollouts,
-    )  # fmt: skip
-
-
-@pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
-def test_after_a_full_restore_that_keeps_old_the_learner_state_is_the_one_of_the_round_before(
-    algorithm,
-):
-    live = updated_learner(5, algorithm)
-    profiler = profiler_of(live, "actor_critic", "full", ["new", "old"])
-    train(live, 7, seed=1)
-    assert profiler.run_round(50).vote.winner == "new"
-    at_round = rewound(live)
-    updates = live.updates
-    train(live, 9, seed=2)
-    # a checkpoint between the rounds: what the round restores comes back (weights_only)
-    buffer = io.BytesIO()
-    torch.save(profiler.state_dict(), buffer)
-    buffer.seek(0)
-    profiler.load_state_dict(torch.load(buffer, weights_only=True))
-    assert profiler.run_round(100).vote.winner == "old"
-    assert_same(rewound(live), at_round)  # the actor, the critics, their targets, Adam's moments
-    assert live.updates == updates + 9  # time goes on
-    # and the learner trains on from it as from the state it restored
-    twin = updated_learner(0, algorithm)
-    twin.load_state_dict({**live.state_dict()})
-    train(live, 3, seed=3)
-    train(twin, 3, seed=3)
-    assert_same(live.state_dict(), twin.state_dict())
-
-
-@pytest.mark.parametrize(
-    ("scope", "restore", "rewinds"),
-    [
-        # the parameters alone: the targets and moments go on as they were
-        ("actor_critic", "parameters", {"actor", "critics"}),
-        # the actor in full: its target and moments too; the critics are not in scope
-        ("actor", "full", {"actor", "target_actor", "actor_optimizer"}),
-    ],
-)
-def test_a_round_that_keeps_old_rewinds_what_it_restores_and_nothing_else(scope, restore, rewinds):
-    live = updated_learner(5)
-    profiler = profiler_of(live, scope, restore, ["old"])
-    before = rewound(live)
-    train(live, 9, seed=2)
-    went_on = rewound(live)
-    profiler.run_round(50)
-    after = rewound(live)
-    for part in after:
-        assert_same(after[part], (before if part in rewinds else went_on)[part], part)
-
-
-def test_a_full_mix_mixes_targets_and_moments_as_the_parameters():
-    old, new = updated_learner(4), updated_learner(11, seed=5)
-    a = old.profiled_parameters("actor_critic", "full")
-    b = new.profiled_parameters("actor_critic", "full")
-    assert {k.split(".")[0] for k in a} == {
-        "actor", "critics", "target_actor", "target_critics", "actor_optimizer", "critic_optimizer",
-    }  # fmt: skip
-    mixed = mix(b, a, 0.8)
-    old.load_profiled_parameters(mixed)
-    for name, tensor in old.profiled_parameters("actor_critic", "full").items():
-        assert torch.equal(tensor, torch.lerp(a[name], b[name], 0.8)), name
-
-
-def test_the_moments_before_the_first_step_are_the_zeros_it_starts_from():
-    fresh, loaded = updated_learner(0), updated_learner(0)
-    moments = fresh.profiled_parameters("actor_critic", "full")
-    assert float(moments["actor_optimizer.0.step"]) == 0.0
-    assert not moments["critic_optimizer.1.exp_avg_sq"].any()
-    loaded.load_profiled_parameters(moments)  # a round that keeps the first old
-    train(fresh, 3, seed=1)
-    train(loaded, 3, seed=1)
-    assert_same(fresh.state_dict(), loaded.state_dict())
-
-
-def test_moments_of_another_network_are_refused():
-    live, other = updated_learner(2), Learner(
-        DDPGConfig(actor_hidden=[4], critic_hidden=[8]), 5, 2, np.ones(5, dtype=np.float32),
-        torch.device("cpu"), seed=0)  # fmt: skip
-    moments = _moments(other.profiled_parameters("actor", "full"))
-    with pytest.raises(ValueError, match="parameter 0 do not fit its shape"):
-        live.actor_optimizer.load_moments(moments)
-    with pytest.raises(ValueError, match="this optimizer needs 4 parameters"):
-        live.actor_optimizer.load_moments({"0.step": moments["0.step"]})
-    with pytest.raises(ValueError, match="unknown profiling restore 'all'"):
-        live.profiled_parameters("actor", "all")
-
-
-def _moments(params):
-    return {k.removeprefix("actor_optimizer."): v for k, v in params.items()
-            if k.startswith("actor_optimizer.")}  # fmt: skip

@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from helpers import BIN, FAST, SINKS_OFF, records, train
-from test_onnx_model import cloned_actor
+from helpers import BIN, FAST, SINKS_OFF, cloned_actor, records, train
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner

@@ -3,31 +3,13 @@
 import numpy as np
 import pytest
 import torch
+from helpers import ACT, OBS, random_batch, small_learner
 
-from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg.learner import Learner, soft_update
+from reacher_agent.ddpg.learner import soft_update
 from reacher_agent.ddpg.networks import Actor, ObsNormalizer
-from reacher_agent.ddpg.replay import Batch
 
-OBS, ACT = 6, 2
 SCALE = np.full(OBS, 2.0, dtype=np.float32)
-
-
-def make(algorithm="ddpg", **kw):
-    config = DDPGConfig(algorithm=algorithm, actor_hidden=[16], critic_hidden=[16], **kw)
-    return Learner(config, OBS, ACT, SCALE, torch.device("cpu"), seed=0)
-
-
-def batch(n=32, seed=0, terminated=0.0):
-    rng = np.random.default_rng(seed)
-    f = np.float32
-    return Batch(
-        rng.standard_normal((n, OBS)).astype(f),
-        rng.uniform(-1, 1, (n, ACT)).astype(f),
-        rng.uniform(0, 0.04, n).astype(f),
-        rng.standard_normal((n, OBS)).astype(f),
-        np.full(n, terminated, dtype=f),
-    )
+make, batch = small_learner, random_batch
 
 
 def test_soft_update_moves_targets_by_tau():
@@ -113,13 +95,15 @@ def test_actor_ascends_the_critic():
 def test_td3_has_twin_critics_and_delays_the_actor():
     learner = make("td3", policy_delay=2)
     assert len(learner.critics) == 2 and len(learner.target_critics) == 2
-    actor_before = learner.policy_parameters()
+    actor_before = learner.profiled("actor").actor
     first = learner.update(batch())
     assert "actor_loss" not in first  # update 1: critics only
-    assert all(torch.equal(v, learner.policy_parameters()[k]) for k, v in actor_before.items())
+    actor = learner.actor.state_dict()
+    assert all(torch.equal(v, actor[k]) for k, v in actor_before.items())
     second = learner.update(batch(seed=1))
     assert "actor_loss" in second
-    assert not all(torch.equal(v, learner.policy_parameters()[k]) for k, v in actor_before.items())
+    actor = learner.actor.state_dict()
+    assert not all(torch.equal(v, actor[k]) for k, v in actor_before.items())
 
 
 def test_ddpg_updates_the_actor_every_step():
@@ -136,18 +120,19 @@ def test_act_is_deterministic_bounded_and_sized_from_the_inputs():
     assert np.all(np.abs(a) <= 1.0)
 
 
-def test_policy_parameters_are_a_copy():
+def test_the_profiled_actor_is_a_copy_and_loads_back():
     learner = make()
-    snapshot = learner.policy_parameters()
-    frozen = {k: v.clone() for k, v in snapshot.items()}
+    snapshot = learner.profiled("actor")
+    frozen = {k: v.clone() for k, v in snapshot.actor.items()}
     for _ in range(3):
         learner.update(batch())
-    for key, value in snapshot.items():
+    for key, value in snapshot.actor.items():
         assert torch.equal(value, frozen[key])  # untouched by later updates
-    assert not all(torch.equal(v, learner.actor.state_dict()[k]) for k, v in snapshot.items())
-    learner.load_policy_parameters(snapshot)
+    actor = learner.actor.state_dict()
+    assert not all(torch.equal(v, actor[k]) for k, v in snapshot.actor.items())
+    learner.load_profiled(snapshot)
     for key, value in learner.actor.state_dict().items():
-        assert torch.equal(value, snapshot[key])
+        assert torch.equal(value, snapshot.actor[key])
 
 
 def test_state_dict_round_trip_continues_identically():

@@ -126,7 +126,7 @@ def test_a_taken_port_names_the_build_whose_port_it_is(tmp_path):
 
 
 def test_a_build_that_dies_is_restarted_alone_while_the_other_waits(tmp_path):
-    from test_unity import dying_build
+    from helpers import dying_build
 
     port = free_port(count=2)
     build = dying_build(tmp_path, after_steps=300)  # the first launch of the two dies

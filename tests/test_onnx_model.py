@@ -11,7 +11,7 @@ import onnx
 import onnxruntime
 import pytest
 import torch
-from helpers import BIN
+from helpers import BIN, cloned_actor
 from onnx import external_data_helper
 
 from reacher_agent.config import DDPGConfig
@@ -25,7 +25,6 @@ from reacher_agent.deploy.onnx_model import (
     learner_from_state,
 )
 from reacher_agent.training.folder import model_file_name
-from unity_env.scripted import ReachController
 from unity_env.spec import OBS_SCALE
 from unity_env.standin import StandinReacher
 
@@ -256,38 +255,6 @@ def test_reacher_export_writes_the_run_or_checkpoint_model(run_dir, tmp_path):
     assert check_model(tmp_path / "deep" / "Custom.onnx").obs_size == 33
     missing = run("reacher-export", tmp_path / "nothing")
     assert missing.returncode == 2 and "does not exist" in missing.stderr
-
-
-def cloned_actor(learner, seed=0):
-    """Fit ``learner``'s actor to the scripted controller's actions (behaviour cloning, 1000
-    steps, a few seconds): a policy that scores about 37 of 40, what a trained one scores,
-    without training (3000 steps scored no better)."""
-    env, controller, rng = StandinReacher(20), ReachController(), np.random.default_rng(seed)
-    observations, actions = [], []
-    for episode in range(2):
-        obs = env.reset(seed=episode)
-        for _ in range(1000):
-            target = np.clip(controller(obs), -1, 1)
-            observations.append(obs)
-            actions.append(target)
-            obs = env.step(np.clip(target + rng.normal(0, 0.3, target.shape), -1, 1)).obs
-    x = torch.as_tensor(np.concatenate(observations), dtype=torch.float32)
-    y = torch.as_tensor(np.concatenate(actions), dtype=torch.float32)
-    optimizer = torch.optim.Adam(learner.actor.parameters(), lr=1e-3)
-    generator = torch.Generator().manual_seed(seed)
-    threads = torch.get_num_threads()
-    # one thread: beside the other worker's test, two spinning OpenMP threads collapse (this
-    # fit took 93 s instead of 16 beside a training test)
-    torch.set_num_threads(1)
-    try:
-        for _ in range(1000):
-            batch = torch.randint(0, len(x), (256,), generator=generator)
-            loss = ((learner.actor(learner.normalizer(x[batch])) - y[batch]) ** 2).mean()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-    finally:
-        torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,8 @@ import signal
 import subprocess
 import time
 
-from helpers import BIN, FAST, curve, records, train
+from helpers import BIN, FAST, curve, dying_build, records, train
 from ports import free_port
-from test_unity import dying_build
 
 PIPELINED = ["--set", "train.pipeline=true"]
 # with profiling every episode, so that rounds fall between pipelined episodes (of one

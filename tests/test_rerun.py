@@ -10,7 +10,7 @@ import psutil
 import pytest
 import rerun.chunk as rc
 from browser import Browser, chromium_path, count_color, save_png
-from helpers import BIN
+from helpers import BIN, recording, view_names
 from ports import free_port, is_free
 
 from reacher_agent.metrics.jsonl import read_records
@@ -35,37 +35,6 @@ def train(tmp_path, *args):
 
 def metrics(run, event):
     return read_records(run / "metrics.jsonl", event)
-
-
-def recording(path):
-    """entity path -> list of (episode, values) rows, plus the store entries."""
-    reader = rc.RrdReader(path)
-    rows: dict[str, list] = {}
-    for chunk in reader.stream().to_chunks():
-        batch = chunk.to_record_batch()
-        names = batch.schema.names
-        if "episode" not in names:
-            continue
-        value_col = next((n for n in names if n.endswith((":scalars", ":text", ":strips"))), None)
-        if value_col is None:
-            value_col = next(n for n in names if ":" in n)
-        for ep, value in zip(
-            batch.column("episode").to_pylist(), batch.column(value_col).to_pylist(), strict=True
-        ):
-            rows.setdefault(chunk.entity_path, []).append((ep, value))
-    return rows, reader
-
-
-def view_names(reader):
-    """The display names of the views in a recording's default blueprint."""
-    [blueprint] = reader.blueprints()
-    names = set()
-    for chunk in reader.stream(store=blueprint).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:display_name" in batch.schema.names:
-            for value in batch.column("ViewBlueprint:display_name").to_pylist():
-                names.update(value or [])
-    return names
 
 
 def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_path):

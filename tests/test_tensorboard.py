@@ -5,22 +5,9 @@ import json
 
 import numpy as np
 import pytest
-from helpers import records, train
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+from helpers import records, scalars, tensorboard_events, train
 
 from reacher_agent.metrics.tensorboard_sink import TensorBoardSink
-
-EVERYTHING = {"scalars": 0, "histograms": 0, "tensors": 0}
-
-
-def read(folder):
-    events = EventAccumulator(str(folder), size_guidance=EVERYTHING)
-    events.Reload()
-    return events
-
-
-def scalars(events, tag):
-    return [(e.step, e.value) for e in events.Scalars(tag)]
 
 
 def episode(n, score, losses=None):
@@ -39,7 +26,7 @@ def test_records_become_mlagents_learn_summaries(tmp_path):
     sink.write({"event": "solved", "episode": 2, "message": "solved at episode 2"})
     sink.write({"event": "frame", "obs": np.zeros((20, 33))})  # a visual sink's: skipped
     sink.close()
-    events = read(tmp_path)
+    events = tensorboard_events(tmp_path)
     assert scalars(events, "Environment/Cumulative Reward") == [(20_000, 10.0), (40_000, 20.0)]
     assert scalars(events, "Environment/Episode Length") == [(20_000, 1000.0), (40_000, 1000.0)]
     assert scalars(events, "Losses/Value Loss")[0] == (20_000, 0.5)
@@ -67,7 +54,7 @@ def test_the_final_round_is_a_score_per_candidate_and_an_event(tmp_path):
                 "candidates": [{"name": "accepted", "episode": 0, "score": 12.5},
                                {"name": "last", "episode": 1, "score": 11.0}]})  # fmt: skip
     sink.close()
-    events = read(tmp_path)
+    events = tensorboard_events(tmp_path)
     assert scalars(events, "Profiling/Final/accepted") == [(20_000, 12.5)]
     assert scalars(events, "Profiling/Final/last") == [(20_000, 11.0)]
     assert events.Tensors("Events")[-1].tensor_proto.string_val == [b"final: Reacher.onnx: ..."]
@@ -79,7 +66,7 @@ def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_re
     result = train(tmp_path, *common, "--episodes", "4", sinks=True)
     run = tmp_path / "tb"
     assert f"Reacher/ (TensorBoard: tensorboard --logdir {tmp_path})" in result.stderr
-    first = read(run / "Reacher")
+    first = tensorboard_events(run / "Reacher")
     expected = [(r["transitions"], pytest.approx(r["score_mean"])) for r in records(run)]
     assert len(expected) == 4
     assert scalars(first, "Environment/Cumulative Reward") == expected
@@ -93,7 +80,7 @@ def test_a_run_writes_them_in_its_behavior_folder_and_a_resume_purges_what_it_re
         file.unlink()
     (run / "checkpoints" / "episode-000004").rmdir()
     train(tmp_path, *common, "--episodes", "4", "--resume", sinks=True)
-    again = read(run / "Reacher")
+    again = tensorboard_events(run / "Reacher")
     assert len(list((run / "Reacher").glob("events.out.tfevents.*"))) == 2
     assert scalars(again, "Environment/Cumulative Reward") == expected
     metrics = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]

@@ -10,13 +10,20 @@ import torch
 
 from reacher_agent.config import DDPGConfig
 from reacher_agent.consensus import MixLambda, RewardProfiler
-from reacher_agent.ddpg import ExplorationPolicy, Learner, NoiseSchedule, OUNoise, ReplayBuffer
+from reacher_agent.ddpg import (
+    ExplorationPolicy,
+    Learner,
+    NoiseSchedule,
+    OUNoise,
+    Profiled,
+    ReplayBuffer,
+)
 from reacher_agent.metrics import Sinks
 from reacher_agent.metrics.jsonl import JsonlSink
 from reacher_agent.training.episode import StoreAndLearn, UpdateSchedule
-from reacher_agent.training.protocols import TrainSettings
 from reacher_agent.training.rollouts import CandidateRollouts
-from reacher_agent.training.trainer import Trainer
+from reacher_agent.training.streams import Stream, rng
+from reacher_agent.training.trainer import Trainer, TrainSettings
 from unity_env.arms import ArmStep, EnvironmentCrashed, EnvironmentFault
 
 ARMS, OBS, ACT, LENGTH = 4, 3, 2, 10
@@ -90,25 +97,28 @@ def settings(**changes):
     return TrainSettings(**{**base, **changes})
 
 
+SEED = 3  # the trainer's settings' seed: every stream is seeded from it, as a run's are
+
+
 def make_trainer(tmp_path, env=None, variant="three_points", every=2, **changes):
     env = env or ToyEnv()
     torch.set_num_threads(1)
     config = DDPGConfig(actor_hidden=[16], critic_hidden=[16], device="cpu")
-    learner = Learner(config, OBS, ACT, env.obs_scale, torch.device("cpu"), seed=3)
-    noise = OUNoise(ARMS, ACT, 0.15, 0.2, np.random.default_rng([3, 1]))
+    learner = Learner(config, OBS, ACT, env.obs_scale, torch.device("cpu"), seed=SEED)
+    noise = OUNoise(ARMS, ACT, 0.15, 0.2, rng(SEED, Stream.NOISE))
     policy = ExplorationPolicy(
-        learner, noise, NoiseSchedule(0.2, 0.98, 0.05), np.random.default_rng([3, 6])
+        learner, noise, NoiseSchedule(0.2, 0.98, 0.05), rng(SEED, Stream.WARMUP)
     )
     replay = ReplayBuffer(10_000, OBS, ACT)
     learning = StoreAndLearn(
-        learner, replay, UpdateSchedule(2, 1, 20, 16), np.random.default_rng([3, 2])
+        learner, replay, UpdateSchedule(2, 1, 20, 16), rng(SEED, Stream.REPLAY)
     )
     profiler = RewardProfiler(
         variant, every, num_arms=ARMS, voters=2, eval_episodes=2,
-        mix_lambda=MixLambda(fixed=0.5), rng=np.random.default_rng([3, 5]),
-        get_params=lambda: learner.profiled_parameters("actor"),
-        set_params=learner.load_profiled_parameters,
-        rollouts=CandidateRollouts(env, learner.policy_with, seed=3, store=replay),
+        mix_lambda=MixLambda(fixed=0.5), rng=rng(SEED, Stream.MIX_LAMBDA),
+        get_params=lambda: learner.profiled("actor"), set_params=learner.load_profiled,
+        from_state_dict=Profiled.from_state_dict,
+        rollouts=CandidateRollouts(env, learner.policy_with, seed=SEED, store=replay),
     )  # fmt: skip
     journal, listed = JsonlSink(tmp_path / f"metrics-{id(env)}.jsonl"), ListSink()
     checkpoints = MemoryCheckpoints(replay)

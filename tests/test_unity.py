@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import BIN
+from helpers import BIN, dying_build
 from ports import free_port
 
 from unity_env import make_env
@@ -156,31 +156,6 @@ def test_reacher_train_on_a_unity_binary(build, tmp_path):
     assert result.stderr.strip().splitlines()[-1].startswith("Reacher.onnx: the policy the run")
     assert "environment parameter goal_speed = 1.5" in (run / "Player-0.log").read_text()
     assert "kind: unity" in (run / "config.yaml").read_text()
-
-
-def dying_build(tmp_path, after_steps):
-    """A test double of a crashing player around the real stand-in build: its first launch
-    dies (exit 1, no goodbye) after ``after_steps`` steps, mid-episode; later launches run
-    normally."""
-    marker = tmp_path / "crashed-once"
-    script = tmp_path / "Dying.x86_64"
-    script.write_text(
-        f"#!{sys.executable}\n"
-        "import os, sys\n"
-        "from unity_env import standin_build\n"
-        f"if not os.path.exists({str(marker)!r}):\n"
-        f"    open({str(marker)!r}, 'w').close()\n"
-        "    step, steps = standin_build.StandinPlayer._step, [0]\n"
-        "    def dying(self, rl_input):\n"
-        "        steps[0] += 1\n"
-        f"        if steps[0] > {after_steps}:\n"
-        "            os._exit(1)\n"
-        "        return step(self, rl_input)\n"
-        "    standin_build.StandinPlayer._step = dying\n"
-        "sys.exit(standin_build.main())\n"
-    )
-    script.chmod(0o755)
-    return script
 
 
 def test_reacher_train_restarts_a_build_that_dies_and_carries_on(tmp_path):

@@ -16,8 +16,8 @@ loop looks like this::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
@@ -57,6 +57,50 @@ class RestartBudget:
             ) from None
         self.used += 1
         return self.used
+
+
+T = TypeVar("T")
+
+
+class Restarts:
+    """Crash recovery beside the environment (as ML-Agents' environment manager restarts its
+    workers): :meth:`run` does a piece of work on the environment (an episode, a profiling
+    round) and, when the environment crashes in it, restarts the environment within the run's
+    budget and does the work again from its start.
+
+    Args:
+        env: the environment (its ``restart()`` brings it back).
+        limit: restarts allowed over the run (``env.unity.max_restarts``).
+        note: what is said of each restart, for the run's records: ``note(message, **fields)``.
+    """
+
+    def __init__(self, env: ArmsEnv, limit: int, note: Callable[..., None]) -> None:
+        self.env, self.budget, self.note = env, RestartBudget(limit), note
+
+    def run(self, work: Callable[[], T], again: str) -> T:
+        """``work()``, done again after each crash; ``again`` says so in the note ("playing
+        episode 3 again"). What a restart cannot mend (the budget spent, a relaunch that
+        fails) raises :class:`EnvironmentFault`."""
+        while True:
+            try:
+                return work()
+            except EnvironmentCrashed as error:
+                self._restart(error, again)
+
+    def _restart(self, error: EnvironmentCrashed, again: str) -> None:
+        try:
+            count = self.budget.spend(error)
+            self.note(f"environment crashed ({error}); restarting it ({count}/"
+                      f"{self.budget.limit}) and {again}", restarts=count)  # fmt: skip
+            moved = self.env.restart()
+        except EnvironmentFault:
+            raise
+        except Exception as failure:  # the budget is spent, or the relaunch failed
+            raise EnvironmentFault(
+                f"the environment could not be brought back: {failure}"
+            ) from None
+        if moved:
+            self.note(moved)
 
 
 class ArmStep(NamedTuple):

@@ -41,6 +41,16 @@ def set_up_process(reproducibility: cpu_paths.Reproducibility = "machine") -> No
         torch.set_num_threads(1)
 
 
+def set_up_torch_for_training() -> None:
+    """What a command that trains sets in torch for its process, once torch may load: units
+    that stop learning leave Adam moments decaying into subnormal floats, which x86 CPUs
+    handle tens of times slower; flushing them to zero changes nothing else (a run's curve is
+    recorded with it: tests/test_reproducibility.py)."""
+    import torch
+
+    torch.set_flush_denormal(True)
+
+
 def reproducibility_of(target: Path) -> cpu_paths.Reproducibility:
     """``train.reproducibility`` of the run that ``target`` (a run folder, or a checkpoint or
     model in one) belongs to; ``machine`` where no run's ``config.yaml`` says otherwise."""

@@ -17,6 +17,7 @@ from reacher_agent.cli import (
     report,
     run_entry,
     set_up_process,
+    set_up_torch_for_training,
 )
 from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
 
@@ -162,6 +163,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         editor_port = _open_editor_port(config)
         # torch loads here: not for --help or a configuration error, and after the Editor's
         # port is open
+        set_up_torch_for_training()
         from reacher_agent.training.wiring import train
 
         summary = train(config, paths, resume=prepared.resume, note=prepared.note,

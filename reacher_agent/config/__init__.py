@@ -176,7 +176,8 @@ class ProfilingConfig(Section):
     scope: Literal["actor", "actor_critic"] = "actor"
     # what a round loads with the winner's parameters: only those (their targets and Adam
     # moments go on as they were), or full: each network in scope with its target and its
-    # optimizer's moments as they were when the winner was taken (mix mixes those too)
+    # optimizer's moments as they were when the winner was taken (mix mixes those too).
+    # Unset: parameters with scope actor, full with actor_critic (issue 38's study)
     restore: Literal["parameters", "full"] = "parameters"
     # how much better (mean return) old must score than every other candidate to be kept:
     # 0, the paper's rule, keeps old on a tie
@@ -185,6 +186,28 @@ class ProfilingConfig(Section):
     # the last one a round accepted (profiling off: the last checkpoints'), this many episodes
     # of every arm each (reacher_agent.deploy.final_round); 0: Reacher.onnx is the last policy
     final_episodes: NonNegativeInt = 2
+
+    @model_validator(mode="before")
+    @classmethod
+    def _restore_follows_scope(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and data.get("restore") is None:
+            full = data.get("scope") == "actor_critic"
+            return {**data, "restore": "full" if full else "parameters"}
+        return data
+
+    @property
+    def warnings(self) -> list[str]:
+        """What this section asks for that a study found costly (asked for explicitly: the
+        defaults never are)."""
+        if self.scope == "actor_critic" and self.restore == "parameters":
+            return [
+                "profiling.scope actor_critic with restore parameters: a round that keeps old "
+                "loads the critics' old parameters beside targets and Adam moments that went "
+                "on. In issue 38's study the episode after each such round scored 30-35 points "
+                "lower (8 of 8 rounds, 5 seeds; 5-16 episodes to score 30 again). Leave "
+                "restore unset (full with actor_critic) to rewind them together"
+            ]
+        return []
 
 
 Port = Annotated[int, Field(ge=1, le=65535)]
@@ -225,6 +248,11 @@ class Config(Section):
 
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the configuration asks for that is known to cost (each run records them)."""
+        return self.profiling.warnings
 
     @property
     def pipelined(self) -> bool:

@@ -1,7 +1,13 @@
 """Reward profiling with consensus voting: candidates, votes and the profiler. Pure logic over
 parameter snapshots: no DDPG class, no environment."""
 
-from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, mix, snapshot
+from reacher_agent.consensus.candidates import (
+    VARIANT_CANDIDATES,
+    MixLambda,
+    Snapshot,
+    mix,
+    snapshot,
+)
 from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
 from reacher_agent.consensus.profiler import RewardProfiler, Rollouts, RoundResult, Scored
 from reacher_agent.consensus.voting import Vote, split_voters, vote
@@ -14,6 +20,7 @@ __all__ = [
     "Rollouts",
     "RoundResult",
     "Scored",
+    "Snapshot",
     "Vote",
     "mix",
     "plan_evaluation",

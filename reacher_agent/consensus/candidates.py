@@ -1,15 +1,26 @@
-"""Candidate parameters: copies, mixtures and the mixing weight. Works on any ``name -> tensor``
-dict (an actor's, or actor and critic together); knows no network class."""
+"""Candidate parameters: what a round compares (:class:`Snapshot`), copies and mixtures of
+``name -> tensor`` dicts, and the mixing weight. Knows no network class."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import torch
 
 Params = dict[str, torch.Tensor]
+
+
+class Snapshot(Protocol):
+    """What a profiling round compares and loads back (the learner's:
+    :class:`reacher_agent.ddpg.profiled.Profiled`). The profiler copies, mixes and checkpoints
+    it, and knows nothing more of it."""
+
+    def copy(self) -> Snapshot: ...
+    def mixed(self, old: Snapshot, lam: float) -> Snapshot: ...  # lam * self + (1 - lam) * old
+    def state_dict(self) -> dict[str, Any]: ...
+
 
 VARIANT_CANDIDATES: dict[str, tuple[str, ...]] = {
     "vanilla": (),

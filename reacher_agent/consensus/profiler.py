@@ -6,8 +6,9 @@ variant's candidates are run by the rollouts on the plan (:mod:`reacher_agent.co
 the voters decide (:mod:`reacher_agent.consensus.voting`), and the winner becomes the learner's
 parameters and the next round's ``old``. ``vanilla`` has no candidates: it never holds a round.
 
-The profiler is algorithm-agnostic: it is given a way to take a copy of the parameters, a way to
-load parameters, and rollouts that score candidates; it knows nothing of DDPG or TD3.
+The profiler is algorithm-agnostic: it is given a way to take a copy of the parameters (a
+:class:`~reacher_agent.consensus.candidates.Snapshot`), a way to load them, and rollouts that
+score candidates; it knows nothing of DDPG or TD3.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, Params, mix, snapshot
+from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, Snapshot
 from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
 from reacher_agent.consensus.voting import Vote, split_voters, vote
 
@@ -32,7 +33,7 @@ class Scored(NamedTuple):
 
 
 # (candidates by name, the plan, the round number) -> their returns
-Rollouts = Callable[[dict[str, Params], EvaluationPlan, int], Scored]
+Rollouts = Callable[[dict[str, Snapshot], EvaluationPlan, int], Scored]
 
 
 class RoundResult(NamedTuple):
@@ -58,6 +59,7 @@ class RewardProfiler:
         rng: draws lambda; saved in checkpoints.
         get_params: a copy of the parameters in scope.
         set_params: load parameters in scope into the learner.
+        from_state_dict: a snapshot from what its ``state_dict()`` gave (a checkpoint's).
         rollouts: scores candidates on a plan (see :data:`Rollouts`).
         old_margin: how much better ``old`` must score to be kept (see
             :func:`~reacher_agent.consensus.voting.vote`); 0 keeps it on a tie.
@@ -72,8 +74,9 @@ class RewardProfiler:
         eval_episodes: int,
         mix_lambda: MixLambda,
         rng: np.random.Generator,
-        get_params: Callable[[], Params],
-        set_params: Callable[[Params], None],
+        get_params: Callable[[], Snapshot],
+        set_params: Callable[[Snapshot], None],
+        from_state_dict: Callable[[dict[str, Any]], Snapshot],
         rollouts: Rollouts,
         old_margin: float = 0.0,
     ) -> None:
@@ -86,15 +89,16 @@ class RewardProfiler:
         self.rng = rng
         self.get_params = get_params
         self.set_params = set_params
+        self.from_state_dict = from_state_dict
         self.rollouts = rollouts
         self.old_margin = old_margin
         self.rounds = 0
-        self.accepted: Params | None = None
+        self.accepted: Snapshot | None = None
         self.plan: EvaluationPlan | None = None
         if self.candidates:  # vanilla holds no rounds and needs no voters
             voter_arms = split_voters(num_arms, voters)
             self.plan = plan_evaluation(voter_arms, len(self.candidates), eval_episodes)
-            self.accepted = snapshot(get_params())
+            self.accepted = get_params().copy()
 
     def due(self, episode: int) -> bool:
         return self.plan is not None and episode > 0 and episode % self.every_episodes == 0
@@ -108,17 +112,17 @@ class RewardProfiler:
         assert self.plan is not None and self.accepted is not None
         started = time.perf_counter()
         number = self.rounds + 1
-        old, new = self.accepted, snapshot(self.get_params())
+        old, new = self.accepted, self.get_params().copy()
         lam = self.mix_lambda.draw(self.rng)
         pool = {"old": old, "new": new}
         if "mix" in self.candidates:
-            pool["mix"] = mix(new, old, lam)
+            pool["mix"] = new.mixed(old, lam)
         candidates = {name: pool[name] for name in self.candidates}
         scored = self.rollouts(candidates, self.plan, number)  # if this fails, nothing changed
         decision = vote(scored.returns, self.old_margin)
         winner = candidates[decision.winner]
         self.set_params(winner)
-        self.accepted = snapshot(winner)
+        self.accepted = winner.copy()
         self.rounds = number
         return RoundResult(
             number,
@@ -134,10 +138,11 @@ class RewardProfiler:
         return {
             "rounds": self.rounds,
             "rng": self.rng.bit_generator.state,
-            "accepted": self.accepted,
+            "accepted": None if self.accepted is None else self.accepted.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.rounds = int(state["rounds"])
         self.rng.bit_generator.state = state["rng"]
-        self.accepted = state["accepted"]
+        accepted = state["accepted"]
+        self.accepted = None if accepted is None else self.from_state_dict(accepted)

@@ -5,7 +5,8 @@ Parameters and replay are shared by all arms; exploration noise is per arm.
 
 from reacher_agent.ddpg.learner import Learner
 from reacher_agent.ddpg.noise import OUNoise
-from reacher_agent.ddpg.policy import ExplorationPolicy, GreedyPolicy, NoiseSchedule
+from reacher_agent.ddpg.policy import ExplorationPolicy, GreedyPolicy, NoiseSchedule, Policy
+from reacher_agent.ddpg.profiled import Profiled
 from reacher_agent.ddpg.replay import Batch, ReplayBuffer
 
 __all__ = [
@@ -15,5 +16,7 @@ __all__ = [
     "Learner",
     "NoiseSchedule",
     "OUNoise",
+    "Policy",
+    "Profiled",
     "ReplayBuffer",
 ]

@@ -33,12 +33,11 @@ from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import backprop
 from reacher_agent.ddpg.adam import FusedAdam
 from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
+from reacher_agent.ddpg.profiled import Profiled, Tensors
 from reacher_agent.ddpg.replay import Batch
 
-# what each profiling scope compares, and what a full restore rewinds with each network
-SCOPES = {"actor": ("actor",), "actor_critic": ("actor", "critics")}
-TARGET = {"actor": "target_actor", "critics": "target_critics"}
-OPTIMIZER = {"actor": "actor_optimizer", "critics": "critic_optimizer"}
+SCOPES = ("actor", "actor_critic")  # what reward profiling compares
+RESTORES = ("parameters", "full")  # what a round loads with the winner
 
 
 def soft_update(
@@ -74,13 +73,15 @@ class Learner:
         self.config = config
         self.device = device
         self.td3 = config.algorithm == "td3"
-        torch.manual_seed(seed)  # network initialisation
-        self.normalizer = ObsNormalizer(obs_scale, config.obs_normalization).to(device)
-        self.actor = Actor(obs_dim, act_dim, config.actor_hidden).to(device)
-        self.critics = nn.ModuleList(
-            Critic(obs_dim, act_dim, config.critic_hidden).to(device)
-            for _ in range(2 if self.td3 else 1)
-        )
+        # the networks' initialisation, seeded without touching the process's generator
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.normalizer = ObsNormalizer(obs_scale, config.obs_normalization).to(device)
+            self.actor = Actor(obs_dim, act_dim, config.actor_hidden).to(device)
+            self.critics = nn.ModuleList(
+                Critic(obs_dim, act_dim, config.critic_hidden).to(device)
+                for _ in range(2 if self.td3 else 1)
+            )
         for net in (self.actor.net, *(critic.net for critic in self.critics)):
             backprop.check_mlp(net)  # the update's gradients are written for mlp()'s shape
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
@@ -163,55 +164,48 @@ class Learner:
 
     # -- what reward profiling and checkpoints see -------------------------------------------
 
-    def policy_parameters(self) -> dict[str, torch.Tensor]:
-        """A copy of the actor's parameters (changing the learner later leaves it alone)."""
-        return {k: v.detach().clone() for k, v in self.actor.state_dict().items()}
-
-    def load_policy_parameters(self, params: dict[str, torch.Tensor]) -> None:
-        self.actor.load_state_dict(params)
-
-    def profiled_parameters(
-        self, scope: str, restore: str = "parameters"
-    ) -> dict[str, torch.Tensor]:
-        """A copy of what reward profiling compares and loads back: the actor's parameters
-        (``actor.*``), with scope ``actor_critic`` the critics' too (``critics.*``); with
-        restore ``full``, each of those networks' target (``target_actor.*``,
-        ``target_critics.*``) and its optimizer's moments (``actor_optimizer.*``,
-        ``critic_optimizer.*``), the learner state that went on with them."""
+    def profiled(self, scope: str, restore: str = "parameters") -> Profiled:
+        """A copy of what reward profiling compares and loads back: the actor's parameters,
+        with scope ``actor_critic`` the critics' too; with restore ``full``, each of those
+        networks' target and its optimizer's moments, the learner state that went on with
+        them."""
         if scope not in SCOPES:
             raise ValueError(f"unknown profiling scope {scope!r}; use actor or actor_critic")
-        if restore not in ("parameters", "full"):
+        if restore not in RESTORES:
             raise ValueError(f"unknown profiling restore {restore!r}; use parameters or full")
-        parts: dict[str, dict[str, torch.Tensor]] = {}
-        for network in SCOPES[scope]:
-            parts[network] = getattr(self, network).state_dict()
-            if restore == "full":
-                parts[TARGET[network]] = getattr(self, TARGET[network]).state_dict()
-                optimizer = OPTIMIZER[network]
-                parts[optimizer] = getattr(self, optimizer).moments()
-        return {f"{prefix}.{name}": tensor.detach().clone()
-                for prefix, part in parts.items() for name, tensor in part.items()}  # fmt: skip
+        critics, full = scope == "actor_critic", restore == "full"
+        return Profiled(
+            actor=_copy(self.actor.state_dict()),
+            critics=_copy(self.critics.state_dict()) if critics else None,
+            target_actor=_copy(self.target_actor.state_dict()) if full else None,
+            target_critics=_copy(self.target_critics.state_dict()) if full and critics else None,
+            actor_moments=_copy(self.actor_optimizer.moments()) if full else None,
+            critic_moments=_copy(self.critic_optimizer.moments()) if full and critics else None,
+        )
 
-    def load_profiled_parameters(self, params: dict[str, torch.Tensor]) -> None:
-        """Load what :meth:`profiled_parameters` gave; what it did not hold (the targets and
-        optimizers, unless restored in full) goes on as it is."""
-        for prefix in ("actor", "critics", "target_actor", "target_critics"):
-            part = _part(params, prefix)
-            if part:
-                getattr(self, prefix).load_state_dict(part)
-        for prefix in ("actor_optimizer", "critic_optimizer"):
-            part = _part(params, prefix)
-            if part:
-                getattr(self, prefix).load_moments(part)
+    def load_profiled(self, state: Profiled) -> None:
+        """Load what :meth:`profiled` gave; what it did not hold (the targets and optimizers,
+        unless restored in full) goes on as it is."""
+        self.actor.load_state_dict(state.actor)
+        if state.critics is not None:
+            self.critics.load_state_dict(state.critics)
+        if state.target_actor is not None:
+            self.target_actor.load_state_dict(state.target_actor)
+        if state.target_critics is not None:
+            self.target_critics.load_state_dict(state.target_critics)
+        if state.actor_moments is not None:
+            self.actor_optimizer.load_moments(state.actor_moments)
+        if state.critic_moments is not None:
+            self.critic_optimizer.load_moments(state.critic_moments)
 
-    def policy_with(self, params: dict[str, torch.Tensor]) -> Callable[[np.ndarray], np.ndarray]:
-        """The deterministic policy of the actor part of ``params`` (see profiled_parameters):
-        raw observations ``[n, obs_dim]`` to actions, through this learner's normalizer. It
+    def policy_with(self, params: Profiled) -> Callable[[np.ndarray], np.ndarray]:
+        """The deterministic policy of the actor in ``params`` (see :meth:`profiled`): raw
+        observations ``[n, obs_dim]`` to actions, through this learner's normalizer. It
         acts with a copy of the actor that holds those parameters: the same arithmetic as
         :meth:`act`, without ``torch.func.functional_call``'s reparametrization at every
         call, which took half of a profiling round (BENCHMARKS.md, reward profiling)."""
         actor = copy.deepcopy(self.actor).requires_grad_(False)
-        actor.load_state_dict(_part(params, "actor"))
+        actor.load_state_dict(params.actor)
         normalizer, device = self.normalizer, self.device
 
         @torch.no_grad()
@@ -238,19 +232,28 @@ class Learner:
             }
         )
 
-    NETWORKS = ("normalizer", "actor", "critics", "target_actor", "target_critics")
+    def networks(self) -> dict[str, nn.Module]:
+        """The networks, by their names in :meth:`state_dict`: the observation scaling, the
+        actor, the critics and their targets (what a run can start from)."""
+        return {
+            "normalizer": self.normalizer,
+            "actor": self.actor,
+            "critics": self.critics,
+            "target_actor": self.target_actor,
+            "target_critics": self.target_critics,
+        }
 
     def network_shapes(self) -> dict[str, dict[str, list[int]]]:
         """Each network's parameter shapes, by name (what a checkpoint must fit)."""
-        return {part: {k: list(v.shape) for k, v in getattr(self, part).state_dict().items()}
-                for part in self.NETWORKS}  # fmt: skip
+        return {name: {k: list(v.shape) for k, v in net.state_dict().items()}
+                for name, net in self.networks().items()}  # fmt: skip
 
     def load_networks(self, state: dict[str, Any]) -> None:
-        """Start from another run's networks (``state_dict()``'s): the observation scaling,
-        the actor, the critics and their targets; the optimizers, the sampling generator and
-        the update count stay this learner's (a run initialized from another starts fresh)."""
-        for part in self.NETWORKS:
-            getattr(self, part).load_state_dict(state[part])
+        """Start from another run's networks (``state_dict()``'s, :meth:`networks`); the
+        optimizers, the sampling generator and the update count stay this learner's (a run
+        initialized from another starts fresh)."""
+        for name, net in self.networks().items():
+            net.load_state_dict(state[name])
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.normalizer.load_state_dict(state["normalizer"])
@@ -267,6 +270,5 @@ class Learner:
         return torch.as_tensor(array, device=self.device)
 
 
-def _part(params: dict[str, torch.Tensor], prefix: str) -> dict[str, torch.Tensor]:
-    start = prefix + "."
-    return {k[len(start) :]: v for k, v in params.items() if k.startswith(start)}
+def _copy(tensors: Tensors) -> Tensors:
+    return {name: tensor.detach().clone() for name, tensor in tensors.items()}

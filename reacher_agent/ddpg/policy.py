@@ -3,15 +3,24 @@ its own exploration noise; the policy owns its warm-up and its noise schedule.""
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
 from reacher_agent.ddpg.noise import OUNoise
 
+if TYPE_CHECKING:
+    from reacher_agent.ddpg.learner import Learner
 
-class ActsOnArrays(Protocol):
-    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+class Policy(Protocol):
+    """What acts in an episode, for every arm at once: observations ``[n_arms, obs_dim]`` to
+    actions ``[n_arms, act_dim]`` in [-1, 1] (:class:`ExplorationPolicy` in training,
+    :class:`GreedyPolicy`, an exported model's, the profiling candidates'); ``reset()`` at each
+    episode's start."""
+
+    def reset(self) -> None: ...
+    def __call__(self, obs: np.ndarray) -> np.ndarray: ...
 
 
 class NoiseSchedule(NamedTuple):
@@ -31,7 +40,7 @@ class ExplorationPolicy:
     learning starts), uniformly random actions.
 
     Args:
-        learner: anything with ``act(obs [n, obs_dim]) -> actions [n, act_dim]``.
+        learner: what acts deterministically: ``act(obs [n, obs_dim]) -> actions [n, act_dim]``.
         noise: one noise process per arm.
         schedule: the noise scale per episode.
         rng: draws the warm-up's uniform actions.
@@ -41,7 +50,7 @@ class ExplorationPolicy:
 
     def __init__(
         self,
-        learner: ActsOnArrays,
+        learner: Learner,
         noise: OUNoise,
         schedule: NoiseSchedule,
         rng: np.random.Generator,
@@ -78,7 +87,7 @@ class ExplorationPolicy:
 class GreedyPolicy:
     """The learner's deterministic actions, no noise (evaluation)."""
 
-    def __init__(self, learner: ActsOnArrays) -> None:
+    def __init__(self, learner: Learner) -> None:
         self.learner = learner
 
     def reset(self) -> None:

@@ -6,7 +6,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from reacher_agent.training.episode import Policy, run_episode
+from reacher_agent.ddpg.policy import Policy
+from reacher_agent.training.episode import run_episode
 from unity_env.arms import ArmsEnv
 
 

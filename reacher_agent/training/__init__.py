@@ -1,6 +1,6 @@
-"""One training run: its composition root (:mod:`~reacher_agent.training.wiring`), the
-:class:`~reacher_agent.training.trainer.Trainer` and the Protocols it knows its parts by
-(:mod:`~reacher_agent.training.protocols`), the episode loop
+"""One training run: its composition root (:mod:`~reacher_agent.training.wiring`, which builds a
+:class:`~reacher_agent.training.run.Run`), the :class:`~reacher_agent.training.trainer.Trainer`
+that runs it, the episode loop
 (:mod:`~reacher_agent.training.episode`), profiling's rollouts, the environment from the
 configuration, the run folder and its lock (:mod:`~reacher_agent.training.folder`), random
 streams, checkpoints, stop signals, the thread count and the CPU's code paths, and the

@@ -28,7 +28,9 @@ from reacher_agent.training import stopping
 from reacher_agent.training.folder import NoSuchTarget, RunPaths, checkpoint_name, list_checkpoints
 
 FORMAT = "reacher-agent-checkpoint"
-VERSION = 2  # 2: one state dict per component; 1 (read and upgraded): one flat dict
+# 3: the profiler's accepted snapshot by part (reacher_agent.ddpg.Profiled); 2 (read and
+# upgraded): one state dict per component, the snapshot one flat dict; 1: one flat dict
+VERSION = 3
 STATE_FILE = "state.pt"
 REPLAY_FILE = "replay.npz"
 
@@ -154,26 +156,29 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     version = state.get("version")
     if version == 1:
         try:
-            return _from_version_1(state)
+            state = _from_version_1(state)
         except (KeyError, TypeError) as error:
             raise CheckpointError(
                 f"{state_file} is a version-1 checkpoint without {error}; it cannot be resumed. "
                 "Start the run over with --force."
             ) from None
+        version = 2
+    if version == 2:
+        return _from_version_2(state)
     if version != VERSION:
         raise CheckpointError(
             f"{state_file} has checkpoint format version {version}; "
-            f"this reacher-agent reads versions 1 and {VERSION}"
+            f"this reacher-agent reads versions 1 to {VERSION}"
         )
     return state
 
 
 def _from_version_1(old: dict[str, Any]) -> dict[str, Any]:
-    """A version-1 checkpoint (one flat dict, before the Trainer) in today's layout."""
+    """A version-1 checkpoint (one flat dict, before the Trainer) in version 2's layout."""
     progress = ("episode", "decisions", "wall_time", "solved_episode", "metrics_lines")
     return {
         "format": FORMAT,
-        "version": VERSION,
+        "version": 2,
         "has_replay": old["has_replay"],
         "trainer": {
             **{key: old[key] for key in progress},
@@ -186,6 +191,28 @@ def _from_version_1(old: dict[str, Any]) -> dict[str, Any]:
         "learning": {"rng": old["replay_rng"], "decisions_done": old["decisions_done"]},
         "profiler": old["profiler"],
     }
+
+
+# version 2's key prefixes of the profiled snapshot, and the parts of Profiled they are
+_PARTS_OF_VERSION_2 = {
+    "actor": "actor", "critics": "critics", "target_actor": "target_actor",
+    "target_critics": "target_critics", "actor_optimizer": "actor_moments",
+    "critic_optimizer": "critic_moments",
+}  # fmt: skip
+
+
+def _from_version_2(old: dict[str, Any]) -> dict[str, Any]:
+    """A version-2 checkpoint in today's layout: its profiler's accepted snapshot, one flat
+    dict of ``<part>.<name>`` keys (``actor.net.0.weight``), as a dict of parts."""
+    profiler = dict(old["profiler"])
+    flat = profiler.get("accepted")
+    if flat is not None:
+        parts: dict[str, dict[str, Any]] = {}
+        for key, tensor in flat.items():
+            prefix, _, name = key.partition(".")
+            parts.setdefault(_PARTS_OF_VERSION_2[prefix], {})[name] = tensor
+        profiler["accepted"] = parts
+    return {**old, "version": VERSION, "profiler": profiler}
 
 
 def replay_file(checkpoint: Path) -> Path | None:

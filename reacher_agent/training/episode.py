@@ -23,28 +23,18 @@ import contextlib
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from reacher_agent.ddpg.replay import Batch, ReplayBuffer
+from reacher_agent.ddpg.policy import Policy
+from reacher_agent.ddpg.replay import ReplayBuffer
 from unity_env.arms import ArmsEnv, ArmStep
+from unity_env.multi import MultiArmsEnv
 
-
-class Policy(Protocol):
-    def reset(self) -> None: ...
-    def __call__(self, obs: np.ndarray) -> np.ndarray: ...
-
-
-class Learns(Protocol):
-    def observe(self, obs: np.ndarray) -> None: ...
-    def update(self, batch: Batch) -> dict[str, float]: ...
-
-
-class Ticks(Protocol):
-    threads: int  # torch's thread count now
-
-    def tick(self) -> None: ...
+if TYPE_CHECKING:  # for the annotations only
+    from reacher_agent.ddpg.learner import Learner
+    from reacher_agent.training.threads import ThreadGovernor
 
 
 class UpdateSchedule(NamedTuple):
@@ -87,12 +77,22 @@ class StoreAndLearn:
     """Every transition into ``replay``; ``learner`` updates on ``schedule`` with batches drawn
     by ``rng``. ``threads`` is told after each round of updates (it adapts torch's threads)."""
 
-    learner: Learns
+    learner: Learner
     replay: ReplayBuffer
     schedule: UpdateSchedule
     rng: np.random.Generator
-    threads: Ticks | None = None
+    threads: ThreadGovernor | None = None
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether learning has not begun (the policy then acts at random)."""
+        return not self.schedule.started(len(self.replay))
+
+    @property
+    def torch_threads(self) -> int | None:
+        """The thread count the updates run on now (None: not governed here)."""
+        return self.threads.threads if self.threads is not None else None
 
     def begin_episode(self) -> None:
         """A new episode begins: what the replay holds of every arm's last one has ended."""
@@ -131,15 +131,6 @@ def _store(replay: ReplayBuffer, obs: np.ndarray, actions: np.ndarray, step: Arm
     replay.add(obs, actions, step.reward, step.obs, step.terminated, ended)
 
 
-@runtime_checkable
-class StepsApart(ArmsEnv, Protocol):
-    """An environment whose step is sent and collected in two calls
-    (:class:`unity_env.multi.MultiArmsEnv`: environments in processes of their own)."""
-
-    def step_async(self, actions: np.ndarray) -> None: ...
-    def step_wait(self) -> ArmStep: ...
-
-
 @dataclass
 class EpisodeResult:
     """One episode: per-arm returns, counts, where the time went and the mean losses."""
@@ -166,12 +157,13 @@ def run_episode(
 
     ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it);
     ``options`` sets environment parameters for this episode (``env.reset``'s); ``pipelined``
-    (with :class:`StoreAndLearn`, and an environment that :class:`StepsApart`), each
+    (with :class:`StoreAndLearn`, and a :class:`~unity_env.multi.MultiArmsEnv`, whose steps
+    are sent and collected apart), each
     decision's step runs while the updates due after the decision before it are made (the
     module's docstring has the schedule).
     """
     if pipelined and isinstance(learning, StoreAndLearn):
-        assert isinstance(env, StepsApart), "a pipelined episode needs step_async/step_wait"
+        assert isinstance(env, MultiArmsEnv), "a pipelined episode needs step_async/step_wait"
         return _run_pipelined_episode(env, policy, seed, learning, on_step, options)
     clock = time.perf_counter
     obs, result = _start_episode(env, policy, seed, options, learning)
@@ -204,7 +196,7 @@ def run_episode(
 
 
 def _run_pipelined_episode(
-    env: StepsApart,
+    env: MultiArmsEnv,
     policy: Policy,
     seed: int | None,
     learning: StoreAndLearn,

@@ -7,23 +7,21 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 import numpy as np
-import torch
 
-from reacher_agent.consensus import EvaluationPlan, Scored
+from reacher_agent.consensus import EvaluationPlan, Scored, Snapshot
 from reacher_agent.ddpg import ReplayBuffer
 from reacher_agent.training.episode import StoreOnly, run_episode
 from reacher_agent.training.streams import eval_seed
 from unity_env.arms import ArmsEnv
 
-Params = dict[str, torch.Tensor]
-Policy = Callable[[np.ndarray], np.ndarray]  # obs [n, obs_dim] -> actions [n, act_dim]
-PolicyWith = Callable[[Params], Policy]  # the deterministic policy of given parameters
+Acts = Callable[[np.ndarray], np.ndarray]  # obs [n, obs_dim] -> actions [n, act_dim]
+PolicyWith = Callable[[Snapshot], Acts]  # the deterministic actions of given parameters
 
 
 class _AssignedPolicy:
     """Each arm acts with its assigned candidate's parameters; no noise."""
 
-    def __init__(self, policies: list[Policy], assignment: np.ndarray) -> None:
+    def __init__(self, policies: list[Acts], assignment: np.ndarray) -> None:
         self.groups = [(policies[c], np.flatnonzero(assignment == c)) for c in range(len(policies))]
 
     def reset(self) -> None:
@@ -68,7 +66,9 @@ class CandidateRollouts:
         self.storing = StoreOnly(store) if store is not None else None
         self.conditions = conditions
 
-    def __call__(self, candidates: dict[str, Params], plan: EvaluationPlan, round_: int) -> Scored:
+    def __call__(
+        self, candidates: dict[str, Snapshot], plan: EvaluationPlan, round_: int
+    ) -> Scored:
         names = list(candidates)
         policies = [self.policy_with(candidates[name]) for name in names]
         returns: dict[str, list[list[float]]] = {n: [[] for _ in range(plan.voters)] for n in names}

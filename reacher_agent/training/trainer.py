@@ -2,8 +2,9 @@
 solved test, the reports, and carrying on after a crashed environment.
 
 Its collaborators are built elsewhere (:mod:`reacher_agent.training.wiring` wires them) and
-passed in; it knows them by their Protocols only (:mod:`reacher_agent.training.protocols`). Its
-state is the composition of theirs, as a torch module's is::
+passed in; it imports their types for its annotations only, so it runs without loading them
+(the import contracts in ``pyproject.toml``). Its state is the composition of theirs, as a
+torch module's is::
 
     trainer = Trainer(env, learner, policy, learning, profiler, sinks, journal, checkpoints,
                       TrainSettings.from_config(config))
@@ -18,26 +19,54 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from reacher_agent.consensus import RoundResult
+from reacher_agent.config import Config
+from reacher_agent.consensus import RewardProfiler, RoundResult
 from reacher_agent.metrics import MetricsSink
+from reacher_agent.metrics.jsonl import JsonlSink
 from reacher_agent.training.episode import EpisodeResult, StoreAndLearn, run_episode
-from reacher_agent.training.protocols import (
-    CheckpointsProtocol,
-    ConditionsProtocol,
-    FinalOutcome,
-    FinalRoundProtocol,
-    Journal,
-    LearnerProtocol,
-    PolicyProtocol,
-    ProfilerProtocol,
-    TrainSettings,
-)
 from reacher_agent.training.streams import episode_seed
-from unity_env.arms import ArmsEnv, EnvironmentCrashed, EnvironmentFault, RestartBudget
+from unity_env.arms import ArmsEnv, EnvironmentFault, Restarts
+
+if TYPE_CHECKING:  # the makers, for the annotations only
+    from reacher_agent.ddpg import ExplorationPolicy, Learner
+    from reacher_agent.deploy.final_round import FinalResult, FinalRound
+    from reacher_agent.training.checkpoint import CheckpointWriter
+    from reacher_agent.training.conditions import EnvConditions
+
+
+class TrainSettings(NamedTuple):
+    """What the trainer needs of the configuration."""
+
+    episodes: int  # the budget
+    seed: int
+    stop_when_solved: bool
+    solved_score: float  # trailing mean of the per-episode mean score over arms ...
+    solved_window: int  # ... over this many episodes
+    checkpoint_every: int  # episodes
+    max_restarts: int  # a crashed environment is restarted this often per run
+    frames_every: int | None  # decisions between drawn frames (None: no frames)
+    draw_every: int  # the first episode and every this many after it are drawn
+    pipeline: bool = False  # the environment steps while the learner learns
+
+    @classmethod
+    def from_config(cls, config: Config) -> TrainSettings:
+        t = config.train
+        return cls(
+            episodes=t.episodes,
+            seed=t.seed,
+            stop_when_solved=t.stop_when_solved,
+            solved_score=t.solved_score,
+            solved_window=t.solved_window,
+            checkpoint_every=config.checkpoint.every_episodes,
+            max_restarts=config.env.unity.max_restarts,
+            frames_every=None if config.rerun.mode == "off" else config.rerun.frames_every,
+            draw_every=config.profiling.every_episodes,
+            pipeline=config.pipelined,
+        )
 
 
 @dataclass
@@ -56,7 +85,7 @@ class TrainSummary(NamedTuple):
     solved_episode: int | None
     interrupted: bool
     last_checkpoint: Path | None
-    final: FinalOutcome | None = None  # the final round, if it was held
+    final: FinalResult | None = None  # the final round, if it was held
 
 
 class Trainer:
@@ -82,17 +111,17 @@ class Trainer:
     def __init__(
         self,
         env: ArmsEnv,
-        learner: LearnerProtocol,
-        policy: PolicyProtocol,
+        learner: Learner,
+        policy: ExplorationPolicy,
         learning: StoreAndLearn,
-        profiler: ProfilerProtocol,
+        profiler: RewardProfiler,
         sinks: MetricsSink,
-        journal: Journal,
-        checkpoints: CheckpointsProtocol,
+        journal: JsonlSink,
+        checkpoints: CheckpointWriter,
         settings: TrainSettings,
         recording_id: str | None = None,
-        conditions: ConditionsProtocol | None = None,
-        final: FinalRoundProtocol | None = None,
+        conditions: EnvConditions | None = None,
+        final: FinalRound | None = None,
     ) -> None:
         self.env = env
         self.learner = learner
@@ -106,7 +135,7 @@ class Trainer:
         self.recording_id = recording_id
         self.conditions = conditions
         self.final = final
-        self.restarts = RestartBudget(settings.max_restarts)
+        self.restarts = Restarts(env, settings.max_restarts, self._note)
         self.progress = Progress()
         self.last_checkpoint: Path | None = None
         self._last_checkpoint_episode: int | None = None
@@ -151,23 +180,22 @@ class Trainer:
         """Play (and learn from) the next training episode; report it."""
         episode = self.progress.episode + 1
         params = self.conditions.episode(episode) if self.conditions is not None else None
-        while True:
+
+        def play() -> tuple[EpisodeResult, float]:
             started = time.perf_counter()
-            warming_up = not self.learning.schedule.started(len(self.learning.replay))
-            self.policy.start_episode(episode, warming_up)
-            try:
-                result = run_episode(
-                    self.env,
-                    self.policy,
-                    episode_seed(self.settings.seed, episode),
-                    self.learning,
-                    on_step=self._frames(episode, params),
-                    options=params,
-                    pipelined=self.settings.pipeline,
-                )
-                break
-            except EnvironmentCrashed as error:
-                self._recover(error, f"playing episode {episode} again")
+            self.policy.start_episode(episode, self.learning.warming_up)
+            result = run_episode(
+                self.env,
+                self.policy,
+                episode_seed(self.settings.seed, episode),
+                self.learning,
+                on_step=self._frames(episode, params),
+                options=params,
+                pipelined=self.settings.pipeline,
+            )
+            return result, started
+
+        result, started = self.restarts.run(play, again=f"playing episode {episode} again")
         episode_time = time.perf_counter() - started
         self.progress.episode = episode
         self.progress.decisions += result.decisions
@@ -181,26 +209,19 @@ class Trainer:
 
     def profiling_round(self) -> RoundResult:
         """Hold the profiling round due after this episode; report it."""
-        while True:
-            try:
-                result = self.profiler.run_round(self.progress.episode)
-                break
-            except EnvironmentCrashed as error:
-                self._recover(error, "running the profiling round again")
+        result = self.restarts.run(lambda: self.profiler.run_round(self.progress.episode),
+                                   again="running the profiling round again")  # fmt: skip
         self.progress.wall_time += result.eval_time
         self.progress.decisions += result.eval_decisions
         self._report_round(result)
         return result
 
-    def final_round(self) -> FinalOutcome:
+    def final_round(self) -> FinalResult:
         """Hold the run's last round, which deploys its model; report it."""
-        assert self.final is not None and self.last_checkpoint is not None
-        while True:
-            try:
-                result = self.final.run(self.progress.episode, self.last_checkpoint)
-                break
-            except EnvironmentCrashed as error:
-                self._recover(error, "holding the final round again")
+        final, checkpoint = self.final, self.last_checkpoint
+        assert final is not None and checkpoint is not None
+        result = self.restarts.run(lambda: final.run(self.progress.episode, checkpoint),
+                                   again="holding the final round again")  # fmt: skip
         self.progress.wall_time += result.eval_time
         self.progress.decisions += result.decisions
         self.sinks.write(result.record(self.progress.episode))
@@ -292,7 +313,7 @@ class Trainer:
                 },
                 "updates": self.learner.updates,
                 "losses": result.losses,
-                "torch_threads": self.learning.threads.threads if self.learning.threads else None,
+                "torch_threads": self.learning.torch_threads,
                 # the values of the parameters that vary, and the curricula's lessons
                 **({"env_params": params} if params is not None else {}),
                 **({"lessons": lessons} if (lessons := self._lessons()) else {}),
@@ -366,22 +387,6 @@ class Trainer:
 
         return on_step
 
-    def _recover(self, error: EnvironmentCrashed, what: str) -> None:
-        """Restart a crashed environment (within the run's budget of restarts). If it cannot
-        be brought back, that is a fault: the run saves what it has learned and stops."""
-        try:
-            count = self.restarts.spend(error)
-            self.sinks.write(
-                {"event": "note", "restarts": count,
-                 "message": f"environment crashed ({error}); restarting it "
-                 f"({count}/{self.restarts.limit}) and {what}"}
-            )  # fmt: skip
-            moved = self.env.restart()
-        except EnvironmentFault:
-            raise
-        except Exception as failure:  # the budget is spent, or the relaunch failed
-            raise EnvironmentFault(
-                f"the environment could not be brought back: {failure}"
-            ) from None
-        if moved:
-            self.sinks.write({"event": "note", "message": moved})
+    def _note(self, message: str, **fields: Any) -> None:
+        """A note in the run's records (what the environment's restarts say)."""
+        self.sinks.write({"event": "note", **fields, "message": message})

@@ -1,18 +1,18 @@
 """The composition root: builds the environment, learner, policy, replay, profiler and sinks of
-a run from its configuration, wires them into a
-:class:`~reacher_agent.training.trainer.Trainer`, and closes what it opened. What runs a trained
+a run from its configuration and folder, wires them into a
+:class:`~reacher_agent.training.trainer.Trainer`, and hands them over as a
+:class:`~reacher_agent.training.run.Run` (:func:`build_run`); a resumed run's steps are
+:func:`resume_point` and :func:`restore`. What runs a trained
 policy (``reacher-eval``, ``-select``, ``-export``) is :mod:`reacher_agent.deploy.policies`; the
 run folder's layout is :class:`~reacher_agent.training.folder.RunPaths`'.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
 import sys
 import uuid
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 
@@ -23,6 +23,7 @@ from reacher_agent.ddpg import (
     Learner,
     NoiseSchedule,
     OUNoise,
+    Profiled,
     ReplayBuffer,
 )
 from reacher_agent.deploy.final_round import FinalRound
@@ -35,11 +36,11 @@ from reacher_agent.training.conditions import EnvConditions
 from reacher_agent.training.environments import make_arms_env, resolve_device
 from reacher_agent.training.episode import StoreAndLearn, UpdateSchedule
 from reacher_agent.training.folder import RunError, RunPaths
-from reacher_agent.training.protocols import TrainSettings
 from reacher_agent.training.rollouts import CandidateRollouts
+from reacher_agent.training.run import Run, copy_atomically
 from reacher_agent.training.streams import Stream, rng
 from reacher_agent.training.threads import govern_threads
-from reacher_agent.training.trainer import Trainer, TrainSummary
+from reacher_agent.training.trainer import Trainer, TrainSettings, TrainSummary
 from unity_env.arms import ArmsEnv
 from unity_env.geometry import goal_radius
 
@@ -69,8 +70,9 @@ def make_profiler(
             eval_episodes=p.eval_episodes,
             mix_lambda=mix_lambda,
             rng=rng(config.train.seed, Stream.MIX_LAMBDA),
-            get_params=lambda: learner.profiled_parameters(p.scope, p.restore),
-            set_params=learner.load_profiled_parameters,
+            get_params=lambda: learner.profiled(p.scope, p.restore),
+            set_params=learner.load_profiled,
+            from_state_dict=Profiled.from_state_dict,
             rollouts=CandidateRollouts(
                 env,
                 learner.policy_with,
@@ -96,9 +98,7 @@ def make_final_round(
     def accepted() -> tuple[int, dict[str, torch.Tensor]] | None:
         if profiler.rounds == 0 or profiler.accepted is None:
             return None
-        actor = {k.removeprefix("actor."): v for k, v in profiler.accepted.items()
-                 if k.startswith("actor.")}  # fmt: skip
-        return profiler.rounds * p.every_episodes, actor
+        return profiler.rounds * p.every_episodes, profiler.accepted.actor
 
     return FinalRound(
         env,
@@ -142,22 +142,20 @@ def make_rerun_sink(
     return sink
 
 
-def train(
+def build_run(
     config: Config,
     paths: RunPaths,
     resume: bool = False,
     console: MetricsSink | None = None,
     note: str | None = None,
     editor_port: Any = None,
-) -> TrainSummary:
-    """Train until ``train.episodes`` episodes are done (or solved, if asked to stop then);
-    ``note`` goes into the run's records first (what was done about its folder).
-    ``editor_port``: the Unity Editor's port, if the command opened it already
-    (:func:`unity_env.player_port.open_editor_port`)."""
+) -> Run:
+    """The run of ``config`` in ``paths``, built and ready to :meth:`~Run.train`: continued
+    from its last checkpoint with ``resume``. ``note`` goes into the run's records first (what
+    was done about its folder); ``editor_port`` is the Unity Editor's port, if the command
+    opened it already (:func:`unity_env.player_port.open_editor_port`). What it opened is
+    closed if building fails."""
     threads, host = govern_threads(config)
-    # Units that stop learning leave Adam moments decaying into subnormal floats, which x86
-    # CPUs handle tens of times slower; flushing them to zero changes nothing else.
-    torch.set_flush_denormal(True)
     device = resolve_device(config.ddpg.device)
     seed, d = config.train.seed, config.ddpg
 
@@ -184,10 +182,8 @@ def train(
                                        env.behavior_name)  # fmt: skip
         profiler = make_profiler(config, env, learner, replay, conditions)
 
-        latest, state = _latest_state(paths) if resume else (None, None)
-        saved = state["trainer"] if state else {"metrics_lines": 0, "episode": 0}
-        if resume:
-            truncate_lines(paths.metrics, saved["metrics_lines"])
+        point = resume_point(paths) if resume else None
+        saved = point.state["trainer"] if point else {"metrics_lines": 0, "episode": 0}
         recording_id = (
             config.rerun.recording_id
             or saved.get("recording_id")
@@ -203,7 +199,7 @@ def train(
             from reacher_agent.metrics.tensorboard_sink import TensorBoardSink
 
             # a resumed run: TensorBoard hides what was logged after its checkpoint's step
-            purge = saved["decisions"] * env.num_arms + 1 if state is not None else None
+            purge = saved["decisions"] * env.num_arms + 1 if point is not None else None
             sinks.sinks.append(
                 TensorBoardSink(paths.behavior(env.behavior_name), env.num_arms, purge)
             )
@@ -215,10 +211,8 @@ def train(
         def keep_model(episode: int, checkpoint: Path) -> None:  # checkpoint.keep_models
             kept = paths.kept_model(env.behavior_name, episode)
             kept.parent.mkdir(exist_ok=True)
-            _copy_atomically(checkpoint / model.name, kept)
+            copy_atomically(checkpoint / model.name, kept)
 
-        if resume:  # models kept after the checkpoint resumed from belong to a future replayed
-            _forget_kept_models(paths, after=saved["episode"])
         writer = ckpt.CheckpointWriter(
             paths.checkpoints,
             config.checkpoint.keep_last,
@@ -235,30 +229,68 @@ def train(
         about = getattr(env, "about", None)  # a Unity player: which protocol it speaks
         if about:
             sinks.write({"event": "environment", **about})
-        for message in (note, initialized):
+        for message in (note, initialized, *(f"warning: {w}" for w in config.warnings)):
             if message is not None:
                 sinks.write({"event": "note", "message": message})
-        if state is not None:
-            _restore(trainer, latest, state, replay)
-            done = trainer.progress.episode
-            sinks.write({"event": "note", "message": f"resumed from {latest} (episode {done})"})
-        summary = trainer.run()
-        if summary.final is None:  # stopped (or no final round): the policy it ends with
-            _copy_atomically(summary.last_checkpoint / model.name, model)
-            paths.selection.unlink(missing_ok=True)  # what reacher-select deployed is replaced
-        return summary
-    finally:
+        if point is not None:
+            restore(trainer, replay, point)
+        return Run(trainer, env, sinks, paths, model)
+    except BaseException:
         try:
             env.close()  # first: a build is never left running, whatever the sinks do
         finally:
             if sinks is not None:
                 sinks.close()
+        raise
 
 
-def _copy_atomically(source: Path, target: Path) -> None:
-    partial = target.with_name(target.name + ".partial")
-    shutil.copyfile(source, partial)
-    os.replace(partial, target)
+def train(config: Config, paths: RunPaths, **build: Any) -> TrainSummary:
+    """Build the run (:func:`build_run`'s arguments), train it, close it."""
+    with build_run(config, paths, **build) as run:
+        return run.train()
+
+
+# -- resuming: the checkpoint a run continues from, and what it gives back -------------------
+
+
+class ResumePoint(NamedTuple):
+    checkpoint: Path
+    state: dict[str, Any]
+
+
+def resume_point(paths: RunPaths) -> ResumePoint:
+    """The run's last checkpoint, and the folder made to agree with it: ``metrics.jsonl`` cut
+    back to the lines the checkpoint counted, and the models kept after it removed (they belong
+    to a future the resumed run plays again)."""
+    latest = ckpt.list_checkpoints(paths.checkpoints)[-1]
+    state = ckpt.load_checkpoint(latest)
+    truncate_lines(paths.metrics, state["trainer"]["metrics_lines"])
+    for episode, kept in paths.kept_models():
+        if episode > state["trainer"]["episode"]:
+            kept.unlink()
+    return ResumePoint(latest, state)
+
+
+def restore(trainer: Trainer, replay: ReplayBuffer, point: ResumePoint) -> None:
+    """Load a checkpoint into the trainer (its components) and the replay buffer, and say so
+    in the run's records."""
+    try:
+        trainer.load_state_dict(point.state)
+    except (KeyError, RuntimeError, ValueError) as error:
+        raise ckpt.CheckpointError(
+            f"{point.checkpoint} does not fit this run's networks ({error.__class__.__name__}: "
+            f"{str(error).splitlines()[0]}); was the configuration changed since?"
+        ) from None
+    replay_path = ckpt.replay_file(point.checkpoint)
+    if replay_path is not None:
+        try:
+            replay.load(replay_path)
+        except ValueError as error:
+            raise ckpt.CheckpointError(f"cannot resume: {error}") from None
+    done = trainer.progress.episode
+    trainer.sinks.write(
+        {"event": "note", "message": f"resumed from {point.checkpoint} (episode {done})"}
+    )
 
 
 def initialize_networks(learner: Learner, source: str, paths: RunPaths) -> str:
@@ -273,12 +305,12 @@ def initialize_networks(learner: Learner, source: str, paths: RunPaths) -> str:
     if not found:
         raise RunError(f"--initialize-from {source}: {run.root} has no checkpoint to start from")
     state = ckpt.load_checkpoint(found[-1])["learner"]
-    theirs = {part: {k: list(v.shape) for k, v in state[part].items()} for part in Learner.NETWORKS}
     ours = learner.network_shapes()
+    theirs = {part: {k: list(v.shape) for k, v in state[part].items()} for part in ours}
     if theirs != ours:
         differences = [
             f"{part} {key}: {there or 'none'} there, {here or 'none'} here"
-            for part in Learner.NETWORKS
+            for part in ours
             for key in sorted(set(theirs[part]) | set(ours[part]))
             if (there := theirs[part].get(key)) != (here := ours[part].get(key))
         ]
@@ -291,31 +323,3 @@ def initialize_networks(learner: Learner, source: str, paths: RunPaths) -> str:
     learner.load_networks(state)
     return (f"the networks start from {found[-1]} (--initialize-from {source}); the replay, "
             "the optimizers and the counters start fresh")  # fmt: skip
-
-
-def _forget_kept_models(paths: RunPaths, after: int) -> None:
-    for episode, kept in paths.kept_models():
-        if episode > after:
-            kept.unlink()
-
-
-def _latest_state(paths: RunPaths) -> tuple[Path, dict[str, Any]]:
-    latest = ckpt.list_checkpoints(paths.checkpoints)[-1]
-    return latest, ckpt.load_checkpoint(latest)
-
-
-def _restore(trainer: Trainer, latest: Path, state: dict[str, Any], replay: ReplayBuffer) -> None:
-    """Load a checkpoint into the trainer (its components) and the replay buffer."""
-    try:
-        trainer.load_state_dict(state)
-    except (KeyError, RuntimeError, ValueError) as error:
-        raise ckpt.CheckpointError(
-            f"{latest} does not fit this run's networks ({error.__class__.__name__}: "
-            f"{str(error).splitlines()[0]}); was the configuration changed since?"
-        ) from None
-    replay_path = ckpt.replay_file(latest)
-    if replay_path is not None:
-        try:
-            replay.load(replay_path)
-        except ValueError as error:
-            raise ckpt.CheckpointError(f"cannot resume: {error}") from None
