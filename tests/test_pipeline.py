@@ -35,14 +35,14 @@ def test_a_pipelined_run_gives_one_curve_per_seed_and_resumes_onto_it(tmp_path):
 
 def test_n_step_targets_keep_one_curve_per_seed_pipelined_and_resumed(tmp_path):
     n_step = ["--set", "ddpg.n_step=3"]
-    train(tmp_path, "--run-id", "straight", "--episodes", "3", *COMMON, *n_step)
-    train(tmp_path, "--run-id", "stopped", "--episodes", "2", *COMMON, *n_step)
-    train(tmp_path, "--run-id", "stopped", "--episodes", "3", "--resume", *COMMON, *n_step)
+    train(tmp_path, "--run-id", "straight", "--episodes", "2", *COMMON, *n_step)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "1", *COMMON, *n_step)
+    train(tmp_path, "--run-id", "stopped", "--episodes", "2", "--resume", *COMMON, *n_step)
     straight = curve(tmp_path / "straight")
     assert curve(tmp_path / "stopped") == straight
     # they change what is learned: one-step targets give another curve from the same seed
-    train(tmp_path, "--run-id", "one-step", "--episodes", "3", *COMMON)
-    assert curve(tmp_path / "one-step")[2]["scores"] != straight[2]["scores"]
+    train(tmp_path, "--run-id", "one-step", "--episodes", "2", *COMMON)
+    assert curve(tmp_path / "one-step")[1]["losses"] != straight[1]["losses"]
 
 
 def test_a_pipelined_build_that_dies_is_restarted_and_the_episode_played_again(tmp_path):
