@@ -96,6 +96,17 @@ class ReplayBuffer:
         self.position = int((self.position + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The stored fields by their names in replay files (:data:`FIELDS`)."""
+        return {
+            "obs": self.obs,
+            "action": self.action,
+            "reward": self.reward,
+            "next_obs": self.next_obs,
+            "terminated": self.terminated,
+            "ended": self.ended,
+        }
+
     def end_episodes(self) -> None:
         """Mark the newest transition of every arm as its episode's last: a new episode begins
         (after one that ended, or one cut short by a crash, a stop or an evaluation)."""
@@ -131,7 +142,7 @@ class ReplayBuffer:
 
     def filled_bytes(self) -> int:
         """What :meth:`save` writes, in bytes (about)."""
-        return sum(getattr(self, name)[: self.size].nbytes for name in self.FIELDS)
+        return sum(array[: self.size].nbytes for array in self._arrays().values())
 
     def save(self, path: Path) -> None:
         """Write the filled part to ``path`` (``.npz``, no pickles)."""
@@ -142,7 +153,7 @@ class ReplayBuffer:
                 capacity=np.int64(self.capacity),
                 position=np.int64(self.position),
                 stride=np.int64(self.stride or 0),
-                **{name: getattr(self, name)[filled] for name in self.FIELDS},
+                **{name: array[filled] for name, array in self._arrays().items()},
             )
 
     def load(self, path: Path) -> None:
@@ -167,8 +178,7 @@ class ReplayBuffer:
                 f"this run's is {self.capacity} (ddpg.buffer_size)"
             )
         size = len(arrays["obs"])
-        for name in self.FIELDS:
-            target = getattr(self, name)
+        for name, target in self._arrays().items():
             if arrays[name].shape[1:] != target.shape[1:] or len(arrays[name]) != size:
                 raise ValueError(f"{path}: field {name!r} does not fit this run's sizes")
             target[:size] = arrays[name]
