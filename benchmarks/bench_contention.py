@@ -1,6 +1,6 @@
 """Learning time per episode when the CPU is shared, side by side in one run.
 
-    python benchmarks/bench_contention.py                  # as recorded in BENCHMARKS.md
+    python benchmarks/bench_contention.py                  # as recorded in docs/benchmarks
     python benchmarks/bench_contention.py --rounds 1       # quicker
     python benchmarks/bench_contention.py --baseline-python /path/to/old/.venv/bin/python
 

@@ -1,7 +1,7 @@
 """What each choice of code paths costs: one default update and one learning episode on each,
 side by side in one run (issue 35).
 
-    python benchmarks/bench_cpu_paths.py                    # as in BENCHMARKS.md
+    python benchmarks/bench_cpu_paths.py                    # as in docs/benchmarks
     python benchmarks/bench_cpu_paths.py --rounds 1 --episodes 3
 
 The settings, each in processes of its own (the paths are fixed when torch loads):

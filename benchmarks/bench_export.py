@@ -1,7 +1,7 @@
 """The ML-Agents ONNX export: how long it takes, how big the file is, and the exported model's
 inference time for 20 arms under onnxruntime against the torch actor's, side by side.
 
-    python benchmarks/bench_export.py              # as recorded in BENCHMARKS.md
+    python benchmarks/bench_export.py              # as recorded in docs/benchmarks
 
 The learner has the paper's networks ([400, 300]). Inference is one decision's worth of
 observations ``[20, 33]`` (raw, the scaling inside both), in interleaved blocks so that drift

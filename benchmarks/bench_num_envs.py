@@ -1,7 +1,7 @@
 """Several stand-in builds for one learner (``--num-envs N``): decisions and arms per second
 for N = 1, 2, 4, side by side in one run.
 
-    python benchmarks/bench_num_envs.py                   # as recorded in BENCHMARKS.md
+    python benchmarks/bench_num_envs.py                   # as recorded in docs/benchmarks
     python benchmarks/bench_num_envs.py --decisions 300   # quicker
 
 Each N launches N stand-in builds through mlagents-envs as ``reacher-train --num-envs N

@@ -1,7 +1,7 @@
 """Learning episodes of default runs, pipelined or not, directly or through the stand-in build,
 against a checkout of an earlier commit, side by side in one run (issue 23).
 
-    python benchmarks/bench_pipeline.py --baseline 0185361            # as in BENCHMARKS.md
+    python benchmarks/bench_pipeline.py --baseline 0185361            # as in docs/benchmarks
     python benchmarks/bench_pipeline.py --baseline 0185361 --busy     # beside one busy process
     python benchmarks/bench_pipeline.py --episodes 4 --rounds 1       # quicker
     python benchmarks/bench_pipeline.py --baseline 0185361 --only baseline direct --rounds 4

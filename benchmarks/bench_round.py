@@ -3,7 +3,7 @@ stand-in (three_points, 5 voters, E=5), with the candidates acting as the learne
 (``Learner.policy_with``: a copy of the actor per candidate) against
 ``torch.func.functional_call`` on the live actor (how they acted before 2026-12-18), side by side.
 
-    python benchmarks/bench_round.py               # as recorded in BENCHMARKS.md
+    python benchmarks/bench_round.py               # as recorded in docs/benchmarks
 
 Rounds of the two alternate (``--repeats`` each), one torch thread, the transitions stored as in
 a run; both give the same returns (checked), so only the time differs.

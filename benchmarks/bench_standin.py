@@ -1,6 +1,6 @@
 """Stand-in speed against raw MuJoCo, and the scores of the scripted and random policies.
 
-    python benchmarks/bench_standin.py            # full run, as recorded in BENCHMARKS.md
+    python benchmarks/bench_standin.py            # full run, as recorded in docs/benchmarks
     python benchmarks/bench_standin.py --quick    # a smoke run
 
 Speed: time per 20-arm decision of ``StandinReacher.step`` (the batched face learners use)

@@ -5,7 +5,7 @@ episode's line less that episode's own ``episode_time`` (the warm-up episode, no
 ``reacher-train --unity-editor``'s: launch to the line that says to press Play (the port is open
 then), on a free port.
 
-    python benchmarks/bench_startup.py                 # as recorded in BENCHMARKS.md
+    python benchmarks/bench_startup.py                 # as recorded in docs/benchmarks
     python benchmarks/bench_startup.py --baseline REV  # the same commands of REV side by side
 
 With ``--baseline``, the scripts of a git revision run from a worktree of it, on this same

@@ -1,7 +1,7 @@
 """What ``reacher-sweep`` costs: 4 small trials on an embedded local Ray (1 node) and on a
 2-node cluster on this machine, against the same 4 runs started by hand, 2 at a time.
 
-    python benchmarks/bench_sweep.py                 # as recorded in BENCHMARKS.md
+    python benchmarks/bench_sweep.py                 # as recorded in docs/benchmarks
 
 The trials are ordinary ``reacher-train`` runs (4 arms, small networks, 3 episodes; no final
 evaluation, so the work is the same as by hand). Overhead per trial = (sweep wall time - by

@@ -1,6 +1,6 @@
 """A 20-arm decision through the ML-Agents protocol against the direct stand-in, side by side.
 
-    python benchmarks/bench_unity.py                   # as recorded in BENCHMARKS.md
+    python benchmarks/bench_unity.py                   # as recorded in docs/benchmarks
     python benchmarks/bench_unity.py --decisions 500 --runs 1   # quicker
 
 The stand-in build is launched by mlagents-envs' UnityEnvironment (through the adapter, as

@@ -1,7 +1,7 @@
 """Learning episodes of each update schedule of issue 36, and how the second core serves it
 best: two torch threads, or one thread with the environment stepping beside it (pipelining).
 
-    python benchmarks/bench_update_budget.py                     # as recorded in BENCHMARKS.md
+    python benchmarks/bench_update_budget.py                     # as recorded in docs/benchmarks
     python benchmarks/bench_update_budget.py --settings 1x1 4x1 --episodes 3 --rounds 3
 
 Each measurement is a ``reacher-train`` of the default configuration with the setting's

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The runs behind BENCHMARKS.md's reward-profiling table, two at a time (one torch thread each),
+# The runs behind docs/benchmarks's reward-profiling table, two at a time (one torch thread each),
 # then the two summaries and plots. Vanilla runs once, to the longer budget; the every-10 table
 # reads its first EPISODES_10 episodes.
 #

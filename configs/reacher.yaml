@@ -40,7 +40,7 @@ ddpg:
   gamma: 0.99
   tau: 0.005
   reward_scale: 1.0      # the learner trains on reward * reward_scale
-  batch_size: 256        # the paper's 128, doubled with the update budget below (BENCHMARKS.md)
+  batch_size: 256        # the paper's 128, doubled with the update budget below (docs/benchmarks)
   buffer_size: 1000000
   learning_starts: 20000 # transitions before the first update; until then random actions
   update_every: 4        # decisions between update rounds ...
@@ -51,7 +51,7 @@ ddpg:
   ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)
   ou_sigma_min: 0.05
   obs_normalization: fixed  # fixed (the env's typical magnitudes) | running | none
-  policy_delay: 2        # TD3 only: the TD3 paper's values here and below (BENCHMARKS.md)
+  policy_delay: 2        # TD3 only: the TD3 paper's values here and below (docs/benchmarks)
   target_noise: 0.2      # TD3 only
   target_noise_clip: 0.5 # TD3 only
   device: auto           # auto: CUDA when present, else the CPU

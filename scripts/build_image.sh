@@ -64,7 +64,7 @@ trap 'buildah "${STORE[@]}" rm "$CTR" >/dev/null 2>&1 || true' EXIT
 RUN=(buildah "${STORE[@]}" run --isolation chroot --user 1000:1000
      --mount "type=bind,source=$RESULTS,target=/mnt/results,rw" "$CTR" --)
 # torch's threads as a user's container gets them: adapted to the free cores (a fixed 2 collapsed
-# beside busy neighbours, BENCHMARKS.md)
+# beside busy neighbours, docs/benchmarks)
 COMMAND=(reacher-train --results-dir /mnt/results --run-id docker --episodes 3 --resume auto)
 "${RUN[@]}" "${COMMAND[@]}" &
 TRAINING=$!

@@ -21,7 +21,7 @@ def pytest_report_header(config):
 
 # The longest test files first: the workers take files in this order (pytest-xdist, one file
 # per worker at a time), and a long file started last keeps one worker busy after the other
-# has finished. Measured on 2 cores (BENCHMARKS.md, the test suite); the rest keep their order.
+# has finished. Measured on 2 cores (docs/benchmarks, the test suite); the rest keep their order.
 LONGEST_FIRST = ["test_sweep.py", "test_resume.py", "test_faults.py", "test_pipeline.py",
                  "test_rerun.py", "test_stops.py", "test_reproducibility.py", "test_selection.py",
                  "test_onnx_model.py", "test_conditions.py", "test_cli.py", "test_final_round.py",

@@ -25,7 +25,7 @@ def test_configs_reacher_yaml_holds_exactly_the_defaults():
 def test_defaults_are_the_papers_table_and_the_studys_update_budget():
     d = Config().ddpg
     assert (d.actor_lr, d.critic_lr, d.buffer_size) == (1e-3, 1e-3, 1_000_000)
-    # the paper's batch is 128; the update-budget study (BENCHMARKS.md) chose 256 every 4 decisions
+    # the paper's batch is 128; the update-budget study (docs/benchmarks) chose 256 every 4
     assert (d.batch_size, d.update_every, d.gradient_steps) == (256, 4, 1)
     assert (d.tau, d.gamma, d.actor_hidden, d.critic_hidden, d.ou_sigma) == (
         0.005,

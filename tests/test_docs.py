@@ -13,3 +13,46 @@ def test_ci_runs_the_readme_setup_and_test_commands_verbatim():
     ci_lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
     assert setup in ci_lines and test in ci_lines
     assert ci_lines.index(setup) < ci_lines.index(test)
+
+
+# -- the docs: built by MkDocs, short pages, generated blocks that match their sources -------
+
+DOCS = ROOT / "docs"
+
+
+def test_the_docs_build_with_no_warning(tmp_path):
+    # strict: a broken link or anchor, a page missing from the nav or a nav entry without a
+    # page fails the build (mkdocs.yml's validation)
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+        cwd=ROOT, capture_output=True, text=True, env={**__import__("os").environ,
+                                                        "NO_MKDOCS_2_WARNING": "1"},
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "site" / "reference" / "configuration" / "index.html").exists()
+
+
+def test_the_readme_and_every_page_are_short():
+    assert len((ROOT / "README.md").read_text().splitlines()) <= 200
+    long = {p.relative_to(DOCS).as_posix(): n for p in DOCS.rglob("*.md")
+            if (n := len(p.read_text().splitlines())) > 300}  # fmt: skip
+    assert long == {}
+
+
+def test_every_generated_block_is_what_its_source_gives_today():
+    # the configuration reference from the models, the tables from the committed records
+    from cogapp import Cog
+
+    pages = [p for p in DOCS.rglob("*.md") if "[[[cog" in p.read_text()]
+    assert DOCS / "reference" / "configuration.md" in pages
+    stale = []
+    for page in pages:
+        cog = Cog()
+        cog.options.check = True
+        cog.options.verbosity = 0
+        if cog.main(["cog", "--check", str(page)]) != 0:
+            stale.append(page.relative_to(ROOT).as_posix())
+    assert stale == [], f"stale: {stale}; regenerate with cog -r {' '.join(stale)}"

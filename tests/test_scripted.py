@@ -28,4 +28,4 @@ def test_random_policy_scores_near_zero():
     env = StandinReacher(num_arms=20)
     rng = np.random.default_rng(0)
     scores = episode_scores(env, lambda obs: rng.uniform(-1, 1, (20, 4)), seed=0)
-    assert scores.mean() < 2.0  # recorded in BENCHMARKS.md; the Udacity build gives 0.1-0.4
+    assert scores.mean() < 2.0  # recorded in docs/benchmarks; the Udacity build gives 0.1-0.4

@@ -2,7 +2,7 @@
 # critic too (scope: actor_critic), so a round that keeps `old` does not put an old actor under a
 # critic that went on learning (the target networks are not replaced: they track the replaced
 # networks with tau). Paired by seed with vanilla and three_points (scope: actor) of
-# profiling-goal-speed-2.yaml, made by the same code. Results: BENCHMARKS.md, "Reward
+# profiling-goal-speed-2.yaml, made by the same code. Results: docs/benchmarks, "Reward
 # profiling on whole runs" (no steadier curve; the episode after an `old` round drops by about 16 points).
 #
 #   reacher-sweep configs/sweeps/profiling-goal-speed-2-actor-critic.yaml --results-dir benchmarks/study

@@ -1,7 +1,7 @@
 # Issue 26, the noise hypothesis: three_points at goal_speed 2 with E = 25 evaluation episodes
 # per voter and candidate (5 times the mission's E = 5; scope: actor as in the study). Paired by
 # seed with vanilla and three_points of profiling-goal-speed-2.yaml, made by the same code.
-# Results: BENCHMARKS.md, "Reward profiling on whole runs" (no steadier curve resolved).
+# Results: docs/benchmarks, "Reward profiling on whole runs" (no steadier curve resolved).
 #
 #   reacher-sweep configs/sweeps/profiling-goal-speed-2-e25.yaml --results-dir benchmarks/study
 name: profiling-goal-speed-2-e25

@@ -208,7 +208,7 @@ ERRORS: list[tuple[str, int]] = [
     ("reacher_agent.deploy.onnx_model.ExportError", EXIT_FAILED),
     ("builtins.OSError", EXIT_FAILED),  # a full disk, a lost folder
 ]
-REPORT = 'the README\'s "Reporting a problem"'
+REPORT = 'docs/troubleshooting.md, "Reporting a problem"'
 
 
 def exit_code(error: BaseException) -> int | None:

@@ -43,18 +43,20 @@ class ConfigError(ValueError):
 
 class DDPGConfig(Section):
     """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but for
-    the update budget, chosen by measurement (BENCHMARKS.md): batch 256 every 4 decisions."""
+    the update budget, chosen by measurement (docs/benchmarks): batch 256 every 4 decisions."""
 
-    algorithm: Literal["ddpg", "td3"] = "ddpg"
+    algorithm: Literal["ddpg", "td3"] = "ddpg"  # DDPG, or TD3 (twin critics, smoothing, delays)
+    # the actor's hidden layers
     actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [400, 300], min_length=1)
+    # the critics' hidden layers
     critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [400, 300], min_length=1)
-    actor_lr: PositiveFloat = 1e-3
-    critic_lr: PositiveFloat = 1e-3
-    gamma: UnitInterval = 0.99
-    tau: UnitInterval = 0.005
+    actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
+    critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
+    gamma: UnitInterval = 0.99  # the discount
+    tau: UnitInterval = 0.005  # the target networks' soft-update rate
     reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
-    batch_size: PositiveInt = 256
-    buffer_size: PositiveInt = 1_000_000
+    batch_size: PositiveInt = 256  # transitions per gradient step
+    buffer_size: PositiveInt = 1_000_000  # transitions the replay keeps (all arms')
     # Transitions in the replay before updates begin; until then whole episodes are played
     # with uniformly random actions (TD3's and CleanRL's warm-up). 20000: one 20-arm episode.
     learning_starts: NonNegativeInt = 20_000
@@ -63,19 +65,19 @@ class DDPGConfig(Section):
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
     # per arm, never across an episode's end (1: one-step targets, the papers')
     n_step: PositiveInt = 1
-    ou_theta: NonNegativeFloat = 0.15
+    ou_theta: NonNegativeFloat = 0.15  # Ornstein-Uhlenbeck noise: its pull back to 0
     # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
     # each episode down to ou_sigma_min: training scores carry the noise, and with a constant
     # 0.2 a policy that scores 38.8 deterministically scores about 35 in training.
     ou_sigma: NonNegativeFloat = 0.2
-    ou_sigma_decay: UnitInterval = 0.98
-    ou_sigma_min: NonNegativeFloat = 0.05
+    ou_sigma_decay: UnitInterval = 0.98  # sigma's factor per episode
+    ou_sigma_min: NonNegativeFloat = 0.05  # sigma's floor
     # fixed: divide by the environment's typical observation magnitudes; running: running
     # mean and std of the observations seen; none: raw observations
     obs_normalization: Literal["fixed", "running", "none"] = "fixed"
     policy_delay: PositiveInt = 2  # TD3: actor and targets update every this many steps
     target_noise: NonNegativeFloat = 0.2  # TD3: target policy smoothing
-    target_noise_clip: NonNegativeFloat = 0.5
+    target_noise_clip: NonNegativeFloat = 0.5  # TD3: the smoothing noise's clip
     device: str = "auto"  # auto (CUDA when present), cpu, cuda, cuda:N
 
     @field_validator("device")
@@ -89,11 +91,11 @@ class DDPGConfig(Section):
 class TrainConfig(Section):
     """The run: how long, which seed, when it counts as solved."""
 
-    episodes: PositiveInt = 300
-    seed: int = 0
-    stop_when_solved: bool = True
+    episodes: PositiveInt = 300  # the episode budget
+    seed: int = 0  # seeds every random stream of the run
+    stop_when_solved: bool = True  # stop at the solved episode
     solved_score: float = 30.0  # trailing mean of the per-episode mean score over arms
-    solved_window: PositiveInt = 100
+    solved_window: PositiveInt = 100  # episodes in that trailing mean
     # 0: adapt to the load, one thread per core that other processes leave free (at most
     # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
     torch_threads: NonNegativeInt = 0
@@ -136,8 +138,8 @@ class TrainConfig(Section):
 class CheckpointConfig(Section):
     """Checkpoints under ``results/<run-id>/checkpoints/``."""
 
-    every_episodes: PositiveInt = 10
-    keep_last: PositiveInt = 3
+    every_episodes: PositiveInt = 10  # episodes between checkpoints
+    keep_last: PositiveInt = 3  # checkpoints kept (the oldest are removed)
     save_replay: bool = True  # needed for a resumed run to match an uninterrupted one
     # every checkpoint's Reacher.onnx also kept as Reacher/Reacher-episode-NNNNNN.onnx (about
     # 0.5 MB each), for reacher-select to deploy the best
@@ -163,16 +165,18 @@ class BetaLambda(Section):
 class ProfilingConfig(Section):
     """Reward profiling: which variant, how often, with how many rollouts and voters."""
 
+    # the candidates a round compares (vanilla: none)
     variant: Literal["vanilla", "lookback", "mixup", "three_points"] = "three_points"
-    every_episodes: PositiveInt = 50
+    every_episodes: PositiveInt = 50  # training episodes between rounds
     eval_episodes: PositiveInt = 5  # E: rollouts per voter and candidate
-    voters: PositiveInt = 5
+    voters: PositiveInt = 5  # voters, each with arms of its own; the majority picks
     # a number in [0, 1], or a Beta spec (the authors' script: Beta(2, 2) clipped to [0.75, 0.9])
     mix_lambda: Annotated[
         Annotated[Annotated[float, Field(ge=0, le=1)], Tag("number")]
         | Annotated[BetaLambda, Tag("beta spec")],
         Discriminator(lambda v: "beta spec" if isinstance(v, Mapping | BetaLambda) else "number"),
     ] = Field(default_factory=BetaLambda)
+    # what a round compares and loads: the actor, or actor and critics
     scope: Literal["actor", "actor_critic"] = "actor"
     # what a round loads with the winner's parameters: only those (their targets and Adam
     # moments go on as they were), or full: each network in scope with its target and its
@@ -216,12 +220,13 @@ Port = Annotated[int, Field(ge=1, le=65535)]
 class TensorBoardConfig(Section):
     """TensorBoard summaries in ``results/<run-id>/Reacher/``, as mlagents-learn writes them."""
 
-    enabled: bool = True
+    enabled: bool = True  # write the summaries
 
 
 class RerunConfig(Section):
     """The Rerun dashboard: where the recording goes (every mode but off keeps the .rrd)."""
 
+    # where the recording goes: save (the .rrd), spawn (a viewer), connect, serve (web), off
     mode: Literal["save", "spawn", "connect", "serve", "off"] = "save"
     url: str = "rerun+http://127.0.0.1:9876/proxy"  # connect: the viewer to stream to
     bind: str = "127.0.0.1"  # serve: the address to listen on (0.0.0.0 in a container)
@@ -259,7 +264,7 @@ class Config(Section):
         """``train.pipeline``, with auto resolved: on where the environment runs in processes of
         its own anyway (a build, ``env.num_envs`` above 1) and has a core beside the learner's
         two threads (:func:`usable_cpus` above 2); off for one stand-in, and on 2 cores, where
-        a pipelined build took 0.97-1.14x (BENCHMARKS.md, "The update budget")."""
+        a pipelined build took 0.97-1.14x (docs/benchmarks, "The update budget")."""
         if self.train.pipeline == "auto":
             own_processes = self.env.kind == "unity" or self.env.num_envs > 1
             return own_processes and usable_cpus() > 2

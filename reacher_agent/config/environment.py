@@ -17,7 +17,7 @@ class UnityConfig(Section):
     """A Unity build or the Unity Editor (``env.kind: unity``)."""
 
     binary: str | None = None  # the build's executable; none: wait for the Unity Editor
-    worker_id: NonNegativeInt = 0
+    worker_id: NonNegativeInt = 0  # offset to base_port: several builds at once
     # listens on base_port + worker_id; none: 5005 for a build, 5004 for the Editor (the port
     # the Editor's Academy connects to), as mlagents-envs chooses
     base_port: Annotated[int, Field(ge=1024, le=65535)] | None = None
@@ -28,25 +28,26 @@ class UnityConfig(Section):
     # LAN address) is for a build on another host, and lets anyone who reaches the port pose
     # as the build: feed the run observations and rewards, or keep the real build out.
     bind: str = "localhost"
-    time_scale: PositiveFloat = 20.0
+    time_scale: PositiveFloat = 20.0  # Unity's time scale (EngineConfigurationChannel)
     no_graphics: bool = True  # -nographics -batchmode
     # seconds for the build to connect or answer; none: 60, and 600 for the Editor to connect
     # (a person opens the scene and presses Play)
     timeout_wait: PositiveInt | None = None
     max_restarts: NonNegativeInt = 3  # a build that dies is restarted this often per run
     quality_level: NonNegativeInt | None = None  # engine settings for builds with graphics
-    width: PositiveInt | None = None
-    height: PositiveInt | None = None
+    width: PositiveInt | None = None  # engine settings: the window's width
+    height: PositiveInt | None = None  # engine settings: the window's height
 
 
 class EnvConfig(Section):
     """Which environment to train on and how it is set up."""
 
+    # standin: the MuJoCo stand-in; unity: a build or the Editor
     kind: Literal["standin", "unity"] = "standin"
     # environments stepped together for one learner (mlagents-learn --num-envs): builds at
     # worker ids worker_id .. worker_id + num_envs - 1, or stand-ins; num_envs x arms arms
     num_envs: PositiveInt = 1
-    num_arms: PositiveInt = 20
+    num_arms: PositiveInt = 20  # stand-in: arms in the scene (a build reports its own)
     max_angular_speed: PositiveFloat = 7.0  # stand-in: Unity 2018 cap; 50 for current Unity
     goal_height: float = -1.0  # stand-in: -1 in the Udacity build, 0 in current ML-Agents
     # the build's environment parameters: a number each, or a sampler or a curriculum in

@@ -10,7 +10,7 @@ and through each ReLU (the gradient passes where the layer's output is positive)
 
 Why not ``loss.backward()``: autograd records a graph of every operation in each update and
 walks it back, a bookkeeping cost that matters for networks this small (its share of an update
-and of a learning episode: BENCHMARKS.md, "The update"). What is written here is only the walk,
+and of a learning episode: docs/benchmarks, "The update"). What is written here is only the walk,
 not new arithmetic: every product and element-wise step is the kernel autograd's own backward
 formulas call (``addmm``'s, and ``threshold_backward``, ``tanh_backward``,
 ``mse_loss_backward``), on tensors of the same shapes and layouts, so the gradients are

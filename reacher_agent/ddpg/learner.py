@@ -203,7 +203,7 @@ class Learner:
         observations ``[n, obs_dim]`` to actions, through this learner's normalizer. It
         acts with a copy of the actor that holds those parameters: the same arithmetic as
         :meth:`act`, without ``torch.func.functional_call``'s reparametrization at every
-        call, which took half of a profiling round (BENCHMARKS.md, reward profiling)."""
+        call, which took half of a profiling round (docs/benchmarks, reward profiling)."""
         actor = copy.deepcopy(self.actor).requires_grad_(False)
         actor.load_state_dict(params.actor)
         normalizer, device = self.normalizer, self.device

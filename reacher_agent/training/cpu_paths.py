@@ -15,7 +15,7 @@ batch size unless its strict mode holds. Two choices:
 - ``every_cpu``: the same curve on every x86-64 CPU with AVX2 and FMA, Intel or AMD: MKL's
   ``COMPATIBLE`` branch (the one branch MKL runs the same on every vendor) and torch's AVX2
   kernels, on one thread (the compatible branch repeats only at a fixed count). It is slower
-  (BENCHMARKS.md, "Code paths"); the golden-curve test and studies that pair runs from
+  (docs/benchmarks, "Code paths"); the golden-curve test and studies that pair runs from
   different machines use it.
 
 Both are process-wide settings that must be made before torch loads, so they belong to the
