@@ -177,3 +177,20 @@ def test_restore_follows_the_scope_unless_asked_and_asking_for_parameters_warns(
         assert "30-35 points lower (8 of 8 rounds" in config.warnings[0]
     # what a run writes out and resumes from says the same
     assert build_config(config.to_dict()).profiling.restore == restore
+
+
+def test_the_papers_preset_is_its_table_exactly():
+    paper = load_config(ROOT / "configs" / "paper.yaml")
+    d, p = paper.ddpg, paper.profiling
+    assert (d.actor_hidden, d.critic_hidden) == ([400, 300], [400, 300])
+    assert (d.actor_lr, d.critic_lr, d.batch_size, d.buffer_size) == (1e-3, 1e-3, 128, 1_000_000)
+    assert (d.update_every, d.gradient_steps, d.n_step) == (1, 1, 1)  # one update per decision
+    assert (d.tau, d.gamma) == (0.005, 0.99)
+    # OU sigma 0.2 in every episode
+    assert {
+        round(max(d.ou_sigma_min, d.ou_sigma * d.ou_sigma_decay**e), 12) for e in range(300)
+    } == {0.2}
+    assert (p.variant, p.every_episodes, p.eval_episodes, p.voters) == ("three_points", 50, 5, 5)
+    # everything else is the default
+    rest = {k: v for k, v in paper.to_dict().items() if k not in ("ddpg", "profiling")}
+    assert rest == {k: v for k, v in Config().to_dict().items() if k not in ("ddpg", "profiling")}
