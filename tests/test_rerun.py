@@ -14,7 +14,7 @@ from helpers import BIN, recording, view_names
 from ports import free_port, is_free
 
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.metrics.rerun_sink import RerunSink
+from reacher_agent.metrics.rerun_sink import CANDIDATE_COLORS, RerunSink
 from reacher_agent.training.checkpoint import load_checkpoint
 
 FAST = [
@@ -63,7 +63,9 @@ def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_
     assert "recording_id: null" in (run / "config.yaml").read_text()
     # the default blueprint travels with the recording
     names = view_names(reader)
-    assert {"Returns", "Profiling rounds", "Arms", "Per-arm returns (4)"} <= names
+    assert {"Returns", "Profiling rounds", "Ballots", "Arms", "Per-arm returns (4)"} <= names
+    ballots = {ep: v[0] for ep, v in rows["/profiling_ballots/new"]}
+    assert ballots == {r["episode"]: r["ballots"]["new"] for r in metrics(run, "profiling")}
 
 
 def test_a_resumed_run_keeps_its_recording_id_and_whole_history(tmp_path):
@@ -94,13 +96,23 @@ def episode_record(e):
     chromium_path() is None and not os.environ.get("REACHER_REQUIRE_CHROMIUM"),
     reason="needs Debian's chromium (.ci/run installs it and requires this test)",
 )
-def test_web_viewer_on_loopback_shows_the_returns_plot(tmp_path):
+def profiling_record(e):
+    k = e // 10  # a round every 10 episodes: mix scored between old and new, new wins 2-0
+    scores = {"old": [5.0 + k, 6.0 + k], "new": [10.0 + 3 * k, 12.0 + 3 * k],
+              "mix": [8.0 + 2 * k, 9.0 + 2 * k]}  # fmt: skip
+    return {"event": "profiling", "round": k, "episode": e, "lambda": 0.75, "scores": scores,
+            "ballots": {"old": 0, "new": 2, "mix": 0}, "winner": "new"}  # fmt: skip
+
+
+def test_web_viewer_on_loopback_shows_the_returns_and_profiling_plots(tmp_path):
     web, grpc = free_port(), free_port()
     sink = RerunSink("serve", "web-test", num_arms=4, path=tmp_path / "w.rrd", web_port=web,
                      grpc_port=grpc)  # fmt: skip
     try:
         for e in range(1, 41):
             sink.write(episode_record(e))
+            if e % 10 == 0:
+                sink.write(profiling_record(e))
         sink.live.flush()
         listening = {
             c.laddr.port: c.laddr.ip
@@ -123,6 +135,13 @@ def test_web_viewer_on_loopback_shows_the_returns_plot(tmp_path):
         assert blue >= 500, f"returns plot not drawn; see {tmp_path / 'viewer.png'}"
         green = count_color(returns_view, (15, 157, 88), tolerance=30)
         assert green >= 300  # the trailing-100 mean
+        # below it, left: each round's candidates as points (a legend dot is about 40 pixels),
+        # and beside them the ballots in a view of their own, so a 0-2 count and a 0-40 score
+        # do not share an axis
+        middle = image[h // 3 : 2 * h // 3]
+        profiling_view, ballots_view = middle[:, : w // 3], middle[:, w // 3 : w // 2]
+        assert count_color(profiling_view, CANDIDATE_COLORS["mix"], tolerance=30) >= 100
+        assert count_color(ballots_view, CANDIDATE_COLORS["new"], tolerance=30) >= 100
     finally:
         sink.close()
 

@@ -49,7 +49,17 @@ def blueprint(num_arms: int, conditions: bool = False) -> rrb.Blueprint:
         rrb.Horizontal(
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/returns", name="Returns"),
-                rrb.TimeSeriesView(origin="/profiling", name="Profiling rounds"),
+                rrb.Horizontal(
+                    # each round's candidates scored (points: rounds are 50 episodes apart,
+                    # nothing lies between them), the winner crossed, on the score's own scale
+                    rrb.TimeSeriesView(
+                        origin="/profiling",
+                        name="Profiling rounds",
+                        axis_y=rrb.ScalarAxis(range=(0.0, 40.0)),
+                    ),
+                    rrb.TimeSeriesView(origin="/profiling_ballots", name="Ballots"),
+                    column_shares=[2, 1],
+                ),
                 rrb.Horizontal(
                     rrb.TimeSeriesView(origin="/learning/critic_loss", name="Critic loss"),
                     rrb.TimeSeriesView(origin="/learning/actor_loss", name="Actor loss"),
@@ -168,8 +178,8 @@ class RerunSink:
         for name, color in CANDIDATE_COLORS.items():
             log(f"profiling/score/{name}",
                 rr.SeriesPoints(names=name, colors=color, marker_sizes=4), static=True)  # fmt: skip
-            log(f"profiling/ballots/{name}", rr.SeriesLines(names=f"ballots {name}", colors=color),
-                static=True)  # fmt: skip
+            log(f"profiling_ballots/{name}", rr.SeriesPoints(names=f"ballots {name}",
+                colors=color, marker_sizes=4), static=True)  # fmt: skip
         log("profiling/winner", rr.SeriesPoints(names="winner", colors=[0, 0, 0], markers="cross",
                                                 marker_sizes=8), static=True)  # fmt: skip
         for name, color in FINAL_COLORS.items():  # the run's last round (final_round)
@@ -281,7 +291,7 @@ class RerunSink:
         overall = {name: float(np.mean(means)) for name, means in r["scores"].items()}
         for name, value in overall.items():
             log(f"profiling/score/{name}", rr.Scalars(value))
-            log(f"profiling/ballots/{name}", rr.Scalars(r["ballots"][name]))
+            log(f"profiling_ballots/{name}", rr.Scalars(r["ballots"][name]))
         log("profiling/winner", rr.Scalars(overall[r["winner"]]))
         log("profiling/decision", rr.TextLog(str(r["winner"])))
         log("events", rr.TextLog(str(r.get("message", f"winner {r['winner']}"))))
