@@ -81,8 +81,12 @@ def test_a_dip_is_followed_over_the_five_episodes_after_the_round():
     assert [w for w, _ in round_recoveries(scores, [], every=50)] == ["none", "none"]
 
 
-def round_(winner, **means):
-    return {"winner": winner, "scores": {k: [v, v] for k, v in means.items()}}
+def round_(winner, ballots=None, **means):
+    # two voters; unless told, both vote for the winner (ballots: old, new, mix)
+    votes = (
+        dict(zip(means, ballots, strict=True)) if ballots else {k: 2 * (k == winner) for k in means}
+    )
+    return {"winner": winner, "scores": {k: [v, v] for k, v in means.items()}, "ballots": votes}
 
 
 def test_equal_prefix_counts_the_leading_episodes_scored_exactly_alike():
@@ -97,11 +101,12 @@ def test_round_decisions_count_replacements_of_a_worse_new_and_ties():
         round_("new", old=10.0, new=20.0, mix=15.0),
         round_("mix", old=30.0, new=25.0, mix=32.0),  # mix over a worse new: +7
         round_("old", old=37.0, new=33.0, mix=36.0),  # old over a worse new: +4
-        round_("old", old=39.4, new=39.4, mix=39.4),  # a tie kept old
+        round_("old", old=39.4, new=39.4, mix=39.4, ballots=(2, 1, 2)),  # a tie kept old
+        round_("new", old=35.0, new=36.0, mix=35.5, ballots=(1, 2, 2)),  # a tie went to new
     ]
     d = round_decisions(rounds)
-    assert d["winners"] == {"new": 1, "mix": 1, "old": 2}
-    assert d["replaced_worse_new"] == 2 and d["ties_to_old"] == 1
+    assert d["winners"] == {"new": 2, "mix": 1, "old": 2}
+    assert d["replaced_worse_new"] == 2 and d["ties"] == 2 and d["ties_to_old"] == 1
     assert d["margin_mean"] == pytest.approx(5.5) and d["margin_max"] == pytest.approx(7.0)
 
 
@@ -286,3 +291,18 @@ def test_a_plot_title_too_long_for_the_figure_is_wrapped_and_keeps_every_word():
     assert len(lines) == 2 and all(len(line) <= 72 for line in lines)
     assert " ".join(lines) == title
     assert plot_title("short: mean +- std over seeds") == "short: mean +- std over seeds"
+
+
+def test_the_table_names_the_hosts_of_its_runs_with_family_model_and_stepping(tmp_path):
+    zen2 = {**host("AMD EPYC", "NONE,STRICT", "AVX2"), "cpu_family": 23, "cpu_model_number": 49,
+            "cpu_stepping": 0}  # fmt: skip
+    write_run(tmp_path, "v0", "vanilla", 0, [30.0] * 20, hosts=[zen2])
+    write_run(tmp_path, "v1", "vanilla", 1, [30.0] * 20, hosts=[host("AMD EPYC")])
+    write_run(tmp_path, "v2", "vanilla", 2, [30.0] * 20)  # before runs recorded their host
+    table = summarize(tmp_path)
+    assert table["variant=vanilla"]["hosts"] == [
+        "AMD EPYC (family 23 model 49 stepping 0)",
+        "AMD EPYC (family not recorded)",
+    ]
+    assert ("hosts: AMD EPYC (family 23 model 49 stepping 0); AMD EPYC (family not recorded)"
+            in format_table(table))  # fmt: skip

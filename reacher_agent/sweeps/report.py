@@ -47,8 +47,10 @@ def format_table(table: Mapping[str, Mapping[str, Any]]) -> str:
             f"    rounds: winners {row['winners']}, old or mix replaced a worse new "
             f"{row['replaced_worse_new']} times (margin mean "
             f"{_fmt([row['margin_mean']], 2)[1:-1]}, max {_fmt([row['margin_max']], 2)[1:-1]}), "
-            f"ties kept old {row['ties_to_old']}; overhead {row['overhead_pct']:.2f}%"
+            f"decided by the tie rule {row['ties']} ({row['ties_to_old']} to old); overhead "
+            f"{row['overhead_pct']:.2f}%"
         )
+        lines.append(f"    hosts: {'; '.join(row.get('hosts') or ['none recorded'])}")
         for against, seeds in row.get("different_paths", {}).items():
             lines.append(f"    note: vs {against}, the runs of seeds {seeds} computed on different "
                          "code paths (CPU, MKL branch or torch kernels): their differences "

@@ -76,6 +76,7 @@ class RunRecord:
     # the code paths of each start (paths_key of its host records; none before
     # runs recorded them)
     paths: frozenset[tuple[Any, ...]] = frozenset()
+    hosts: frozenset[str] = frozenset()  # host_name of each start's host record
 
     @property
     def seed(self) -> int:
@@ -116,7 +117,18 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         point=info.get("point", {}),
         final_eval=info.get("final_eval"),
         paths=frozenset(paths_key(r) for r in records if r["event"] == "host"),
+        hosts=frozenset(host_name(r) for r in records if r["event"] == "host"),
     )
+
+
+def host_name(host: Mapping[str, Any]) -> str:
+    """The CPU a ``host`` record names, with its family, model and stepping where recorded
+    (records before 2026-12-21 name the model alone: "AMD EPYC" is a Zen 2, 3 or 5)."""
+    name = host.get("cpu_model") or "unknown CPU"
+    if host.get("cpu_family") is None:
+        return f"{name} (family not recorded)"
+    return (f"{name} (family {host['cpu_family']} model {host.get('cpu_model_number')} "
+            f"stepping {host.get('cpu_stepping')})")  # fmt: skip
 
 
 def paths_key(host: dict[str, Any]) -> tuple[Any, ...]:
@@ -139,24 +151,27 @@ def candidate_means(record: Mapping[str, Any]) -> dict[str, float]:
 
 
 def round_decisions(rounds: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """Winners, and the rounds where ``old`` or ``mix`` replaced a worse ``new`` (with the
-    margin: the winner's mean over the voters minus ``new``'s)."""
+    """Winners; the rounds where ``old`` or ``mix`` replaced a worse ``new`` (with the margin:
+    the winner's mean over the voters minus ``new``'s); and the rounds the tie rule decided
+    (two or more candidates with the most ballots), with how many of them went to ``old``."""
     winners: dict[str, int] = {}
     margins: list[float] = []
-    ties_to_old = 0
+    ties, ties_to_old = 0, 0
     for r in rounds:
         winners[r["winner"]] = winners.get(r["winner"], 0) + 1
         means = candidate_means(r)
-        if "new" in means and r["winner"] != "new":
-            if means[r["winner"]] > means["new"]:
-                margins.append(means[r["winner"]] - means["new"])
-            elif r["winner"] == "old":
-                ties_to_old += 1  # old kept by the tie rule, new no worse
+        if "new" in means and r["winner"] != "new" and means[r["winner"]] > means["new"]:
+            margins.append(means[r["winner"]] - means["new"])
+        most = sorted(r["ballots"].values(), reverse=True)
+        if len(most) > 1 and most[0] == most[1]:
+            ties += 1
+            ties_to_old += r["winner"] == "old"
     return {
         "winners": winners,
         "replaced_worse_new": len(margins),
         "margin_mean": float(np.mean(margins)) if margins else None,
         "margin_max": float(np.max(margins)) if margins else None,
+        "ties": ties,
         "ties_to_old": ties_to_old,
     }
 
@@ -263,6 +278,7 @@ def summarize_groups(
                                   if (seeds := different_paths(runs, rs))}  # fmt: skip
         row["equal_prefix"] = {other: equal_prefixes(runs, rs) for other, rs in compared.items()}
         row["resumed_on_other_paths"] = [r.seed for r in runs if len(r.paths) > 1]
+        row["hosts"] = sorted(set().union(*(r.hosts for r in runs)))
         table[label] = row
     return table
 
