@@ -42,10 +42,11 @@ def test_the_readme_and_every_page_are_short():
     assert long == {}
 
 
-def test_every_generated_block_is_what_its_source_gives_today():
+def test_every_generated_block_is_what_its_source_gives_today(monkeypatch):
     # the configuration reference from the models, the tables from the committed records
     from cogapp import Cog
 
+    monkeypatch.chdir(ROOT)  # the blocks read the records by paths from the repository root
     pages = [p for p in DOCS.rglob("*.md") if "[[[cog" in p.read_text()]
     assert DOCS / "reference" / "configuration.md" in pages
     stale = []
@@ -53,6 +54,8 @@ def test_every_generated_block_is_what_its_source_gives_today():
         cog = Cog()
         cog.options.check = True
         cog.options.verbosity = 0
-        if cog.main(["cog", "--check", str(page)]) != 0:
+        if cog.main(["cog", "--check", "-I", "benchmarks", str(page)]) != 0:
             stale.append(page.relative_to(ROOT).as_posix())
-    assert stale == [], f"stale: {stale}; regenerate with cog -r {' '.join(stale)}"
+    assert stale == [], (
+        f"stale: {stale}; regenerate with .venv/bin/cog -r -I benchmarks {' '.join(stale)}"
+    )

@@ -1,0 +1,69 @@
+"""The benchmark pages' generated figures (benchmarks/docs_tables.py): their wording follows the
+interval, and they count what the records hold (test_docs checks the pages hold them)."""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import docs_tables  # noqa: E402
+
+from reacher_agent.sweeps.study import paired  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def at_the_root(monkeypatch):
+    monkeypatch.chdir(ROOT)  # the records' paths are the repository's
+
+
+def test_an_interval_that_crosses_zero_is_not_resolved_whatever_its_mean():
+    crossing, above, below = (
+        paired([3.0, -1.0, 4.0]),
+        paired([1.0, 1.2, 0.9]),
+        paired([-2.0, -3.0, -2.5]),
+    )
+    assert docs_tables.verdict(crossing) == "not resolved"
+    assert docs_tables.verdict(above, "later", "earlier") == "later"
+    assert docs_tables.verdict(below) == "lower"
+    assert docs_tables.verdict(paired([2.0])) == "not resolved"  # one pair: no interval
+    assert docs_tables.interval(paired([0.0, 0.0, 0.0])) == "0 on every seed"
+    assert docs_tables.interval(paired([2.0])) == "+2.00 (one pair)"
+    assert docs_tables.interval(above, with_p=True).startswith("+1.03 [")
+
+
+def test_the_deployed_model_is_counted_over_every_committed_trial():
+    rows = docs_tables.trial_rows(docs_tables.UPDATE_BUDGET)
+    text = docs_tables.deployed_against_last()
+    assert text.startswith(f"{len(rows)} trials of {len({r['setting'] for r in rows})} schedules")
+    other = sum(r["final_round"]["winner"] != "last" for r in rows)
+    assert f"another policy than the last in {other};" in text
+
+
+def test_the_tie_rule_rounds_are_read_from_the_ballots(tmp_path):
+    trial = tmp_path / "variant-three_points_seed-3"
+    trial.mkdir()
+    rounds = [
+        {"event": "profiling", "episode": 50, "winner": "new",
+         "ballots": {"old": 0, "new": 5, "mix": 0}, "scores": {"old": [1], "new": [9], "mix": [5]}},
+        {"event": "profiling", "episode": 100, "winner": "old",
+         "ballots": {"old": 2, "new": 1, "mix": 2},
+         "scores": {"old": [38.5], "new": [30.0], "mix": [38.7]}},
+    ]  # fmt: skip
+    (trial / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rounds))
+    assert docs_tables.tie_rounds([tmp_path], "three_points") == [
+        "seed 3 episode 100 (2-2 between old and mix, means old 38.50, mix 38.70: old)"
+    ]
+
+
+def test_the_findings_say_not_resolved_where_the_records_interval_crosses_zero():
+    table = docs_tables.findings_table()
+    restore = docs_tables.study("restore")
+    p = restore["variant=three_points"]["vs_baseline"]["worst_drop"]
+    assert p["ci_t"][0] < 0 < p["ci_t"][1]
+    assert f"Worst drop three_points - vanilla {docs_tables.interval(p)}, not resolved" in table
+    # the control collapsed: "no collapse in any setting" cannot be said
+    assert "the control (scope `actor_critic`, `restore: parameters`) collapses" in table
