@@ -21,11 +21,14 @@ def pytest_report_header(config):
 
 # The longest test files first: the workers take files in this order (pytest-xdist, one file
 # per worker at a time), and a long file started last keeps one worker busy after the other
-# has finished. Measured on 2 cores (docs/benchmarks, the test suite); the rest keep their order.
-LONGEST_FIRST = ["test_sweep.py", "test_resume.py", "test_faults.py", "test_pipeline.py",
-                 "test_rerun.py", "test_stops.py", "test_reproducibility.py", "test_selection.py",
-                 "test_onnx_model.py", "test_conditions.py", "test_cli.py", "test_final_round.py",
-                 "test_initialize_from.py", "test_unity.py", "test_multi.py"]  # fmt: skip
+# has finished. Measured on 2 cores (docs/benchmarks, the test suite; reordered 2026-12-22 from
+# --durations on an AMD EPYC); the rest keep their order.
+LONGEST_FIRST = ["test_sweep.py", "test_faults.py", "test_resume.py", "test_rerun.py",
+                 "test_selection.py", "test_pipeline.py", "test_cli.py", "test_api4.py",
+                 "test_onnx_model.py", "test_conditions.py", "test_unity.py",
+                 "test_reproducibility.py", "test_stops.py", "test_initialize_from.py",
+                 "test_multi.py", "test_editor.py", "test_eval.py",
+                 "test_final_round.py"]  # fmt: skip
 
 
 def pytest_collection_modifyitems(items):

@@ -89,8 +89,7 @@ def test_eval_runs_the_trained_policy_deterministically(tmp_path):
         lines[1].startswith("episode 1: mean") and len(lines[1].split("per arm:")[1].split()) == 4
     )
     assert lines[-1].startswith("mean over 2 episodes and 4 arms:")
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert again.stdout == first.stdout  # no noise: the same scores
+    # the checkpoint named directly: the same policy, and no noise, so the same scores
     checkpoint = tmp_path / "ev" / "checkpoints" / "episode-000001"
     direct = subprocess.run(
         [str(BIN / "reacher-eval"), str(checkpoint), "--episodes", "2"],

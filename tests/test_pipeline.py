@@ -11,8 +11,9 @@ from ports import free_port
 
 PIPELINED = ["--set", "train.pipeline=true"]
 # with profiling every episode, so that rounds fall between pipelined episodes (of one
-# evaluation episode per candidate: the rounds' length is not the subject here)
-PLAIN = ["--seed", "3", "--set", "checkpoint.every_episodes=1",
+# evaluation episode per candidate: the rounds' length is not the subject here), and n-step
+# targets, whose windows reach across the pipeline's hand-over (one step: a window of 1)
+PLAIN = ["--seed", "3", "--set", "checkpoint.every_episodes=1", "--set", "ddpg.n_step=3",
          "--set", "profiling.every_episodes=1", "--set", "profiling.eval_episodes=1"]  # fmt: skip
 COMMON = [*PIPELINED, *PLAIN]
 
@@ -31,18 +32,6 @@ def test_a_pipelined_run_gives_one_curve_per_seed_and_resumes_onto_it(tmp_path):
     plain = curve(tmp_path / "plain")
     assert [r["updates"] for r in plain] == [r["updates"] for r in straight[:2]]
     assert plain[1]["scores"] != straight[1]["scores"]
-
-
-def test_n_step_targets_keep_one_curve_per_seed_pipelined_and_resumed(tmp_path):
-    n_step = ["--set", "ddpg.n_step=3"]
-    train(tmp_path, "--run-id", "straight", "--episodes", "2", *COMMON, *n_step)
-    train(tmp_path, "--run-id", "stopped", "--episodes", "1", *COMMON, *n_step)
-    train(tmp_path, "--run-id", "stopped", "--episodes", "2", "--resume", *COMMON, *n_step)
-    straight = curve(tmp_path / "straight")
-    assert curve(tmp_path / "stopped") == straight
-    # they change what is learned: one-step targets give another curve from the same seed
-    train(tmp_path, "--run-id", "one-step", "--episodes", "2", *COMMON)
-    assert curve(tmp_path / "one-step")[1]["losses"] != straight[1]["losses"]
 
 
 def test_a_pipelined_build_that_dies_is_restarted_and_the_episode_played_again(tmp_path):

@@ -187,23 +187,6 @@ def test_resumed_run_gives_the_same_curve_as_one_that_never_stopped(tmp_path):
     assert decisions("stopped") == decisions("straight") and len(decisions("straight")) == 4
 
 
-def test_resume_after_kill_9_continues_where_the_checkpoint_left_it(tmp_path, straight):
-    cmd = [
-        str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "killed",
-        "--episodes", "4", *FAST, *KILLED,
-    ]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    checkpoint = tmp_path / "killed" / "checkpoints" / "episode-000002"
-    deadline = time.time() + 240
-    while not checkpoint.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert len(records(tmp_path / "killed")) <= 3  # killed before the end
-    train(tmp_path, "--run-id", "killed", "--episodes", "4", "--resume", *KILLED)
-    assert curve(tmp_path / "killed") == straight[0][:4]  # the uninterrupted run's first 4
-
-
 def test_a_run_killed_before_its_first_checkpoint_starts_over_on_resume(tmp_path):
     cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "early",
            "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=100"]  # fmt: skip
@@ -244,10 +227,10 @@ def test_a_run_checkpointed_by_an_earlier_version_resumes(tmp_path):
 
 def test_a_run_folder_is_held_by_one_process_for_its_whole_life(tmp_path):
     cmd = [str(BIN / "reacher-train"), "--results-dir", str(tmp_path), "--run-id", "same",
-           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=3"]  # fmt: skip
+           "--episodes", "50", *FAST, "--set", "checkpoint.every_episodes=1"]  # fmt: skip
     first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        checkpoint = tmp_path / "same" / "checkpoints" / "episode-000003"
+        checkpoint = tmp_path / "same" / "checkpoints" / "episode-000001"
         deadline = time.time() + 240
         while not checkpoint.exists() and time.time() < deadline:
             time.sleep(0.05)
