@@ -1,15 +1,18 @@
 """What the hand-written gradients save of a learning episode (issue 48's rule: they stay only if
-they save 5% or more of one, measured side by side): default runs built in this process
-(``reacher_agent.training.wiring.build_run``), one with ``Learner.update`` as it is, one with
-the same update taken by autograd (``reacher_agent.ddpg.autograd.autograd_update``, the same
-bits), alternating, ``--rounds`` times.
+they save 5% or more of one, measured side by side): one default run of each setting built in
+this process (``reacher_agent.training.wiring.build_run``), whose episodes alternate between
+``Learner.update`` as it is and the same update taken by autograd
+(``reacher_agent.ddpg.autograd.autograd_update``). The two give the same bits, so the run's
+curve is the same either way and every episode does the same work: side by side within one
+run, the machine's drift falls on both alike.
 
     python benchmarks/bench_gradients.py                         # today's default
     python benchmarks/bench_gradients.py --settings 4x1-b256-h256x128-n3 4x1-b256-h128x128-n3
 
-Each measurement is ``--episodes`` learning episodes after the one-episode warm-up, on one torch
-thread, no profiling, no sinks (a setting is ``update_budget.py``'s). It prints each setting's
-median learning episode both ways, and the hand-written path's saving as a share of autograd's.
+``--episodes`` learning episodes each way after a two-episode warm-up, on one torch thread, no
+profiling, no sinks (a setting is ``update_budget.py``'s). It prints each setting's median
+learning episode and the learner's part of it both ways, and the hand-written path's saving as a
+share of autograd's.
 """
 
 from __future__ import annotations
@@ -40,53 +43,67 @@ QUIET = ["profiling.variant=vanilla", "tensorboard.enabled=false", "rerun.mode=o
          "train.torch_threads=1", "train.pipeline=false"]  # fmt: skip
 
 
-class _Silent:
+class _Alternate:
+    """The run's console: after each episode's record, the next episode's update changes hands."""
+
+    def __init__(self) -> None:
+        self.by_autograd = False
+
     def write(self, record) -> None:
-        pass
+        if record.get("event") == "episode":
+            self.by_autograd = not self.by_autograd
 
     def close(self) -> None:
         pass
 
 
-def learning_episodes(folder: Path, setting: str, by_autograd: bool, episodes: int) -> list[float]:
-    config = build_config(apply_overrides({}, [*overrides(setting), *QUIET,
-                                               f"train.episodes={episodes + 1}"]))  # fmt: skip
-    paths = RunPaths(folder / f"{setting}-{'autograd' if by_autograd else 'by-hand'}")
+WARM_UP = 2  # episodes before the measured ones (the first one mostly fills the replay)
+
+
+def alternating(folder: Path, setting: str, episodes: int) -> dict[bool, list[tuple[float, float]]]:
+    """(episode time, learning time) of each learning episode, by hand (False) or by autograd."""
+    sets = [*overrides(setting), *QUIET, f"train.episodes={WARM_UP + 2 * episodes}"]
+    config = build_config(apply_overrides({}, sets))
+    paths = RunPaths(folder / setting)
     paths.root.mkdir(parents=True, exist_ok=True)
-    for old in (paths.metrics, paths.config):
-        old.unlink(missing_ok=True)
-    original = Learner.update
-    if by_autograd:
-        Learner.update = autograd_update
+    console, original = _Alternate(), Learner.update
+
+    def update(learner, batch):
+        return (autograd_update if console.by_autograd else original)(learner, batch)
+
+    Learner.update = update
     try:
-        with wiring.build_run(config, paths, console=_Silent()) as run:
+        with wiring.build_run(config, paths, console=console) as run:
             run.train()
     finally:
         Learner.update = original
-    return [r["episode_time"] for r in read_records(paths.metrics, "episode")[1:]]
+    times: dict[bool, list[tuple[float, float]]] = {False: [], True: []}
+    for r in read_records(paths.metrics, "episode")[WARM_UP:]:
+        # episode 1 ran by hand, 2 by autograd, ...
+        times[r["episode"] % 2 == 0].append((r["episode_time"], r["time"]["learn"]))
+    return times
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--settings", nargs="+", default=["4x1-b256"])
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--episodes", type=int, default=6, help="learning episodes each way")
     args = parser.parse_args()
     set_up_torch_for_training()  # as reacher-train runs
-    times: dict[tuple[str, bool], list[float]] = {}
+    print(f"median of {args.episodes} learning episodes each way, alternating within one run (s)")
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(args.rounds):
-            for setting in args.settings:
-                for by_autograd in (False, True):
-                    times.setdefault((setting, by_autograd), []).extend(
-                        learning_episodes(Path(tmp), setting, by_autograd, args.episodes)
-                    )
-    print(f"median learning episode (s), {args.rounds} x {args.episodes} each, alternating")
-    for setting in args.settings:
-        hand = statistics.median(times[setting, False])
-        auto = statistics.median(times[setting, True])
-        print(f"{setting:28s} by hand {hand:6.2f}   autograd {auto:6.2f}   saved "
-              f"{100 * (auto - hand) / auto:5.1f}% of autograd's")  # fmt: skip
+        for setting in args.settings:
+            times = alternating(Path(tmp), setting, args.episodes)
+            (hand, hand_learn), (auto, auto_learn) = (
+                (
+                    statistics.median(t for t, _ in times[k]),
+                    statistics.median(x for _, x in times[k]),
+                )
+                for k in (False, True)
+            )
+            print(f"{setting:24s} episode: by hand {hand:6.2f}, autograd {auto:6.2f}, saved "
+                  f"{100 * (auto - hand) / auto:5.1f}%;  learning: {hand_learn:6.2f} against "
+                  f"{auto_learn:6.2f}", flush=True)  # fmt: skip
     sys.stdout.flush()
 
 
