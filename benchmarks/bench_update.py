@@ -1,8 +1,9 @@
 """The learner's update against its matrix-multiply floor, measured the same way in one process,
 on 1 and 2 torch threads (issue 23).
 
-    python benchmarks/bench_update.py                  # the default learner: batch 128, [400, 300]
+    python benchmarks/bench_update.py                  # the default learner
     python benchmarks/bench_update.py --algorithm td3
+    python benchmarks/bench_update.py --hidden 128 128  # actor and critic [128, 128]
     python benchmarks/bench_update.py --reproducibility every_cpu --threads 1
 
 The code paths are ``train.reproducibility``'s (``machine``, each CPU's fastest, by default;
@@ -15,23 +16,17 @@ Three figures per thread count, each the median over ``--blocks`` interleaved bl
 - ``sample + update``: what ``StoreAndLearn`` does per gradient step: a batch drawn from a
   filled replay buffer, then ``Learner.update``;
 - ``update``: ``Learner.update`` on a batch drawn beforehand;
-- ``update, autograd``: the same update with its gradients taken by ``loss.backward()``
-  (``reacher_agent.ddpg.autograd``, the same bits): what the hand-written
-  gradients save;
 - ``update, torch.optim``: the same with ``torch.optim.Adam(fused=True)`` in place of the
   learner's ``FusedAdam`` (the same kernel and bits; what torch.optim's wrapper costs);
-- ``explicit``: (DDPG) the update's gradients alone, taken as the learner takes them
-  (``reacher_agent.ddpg.backprop``: forward, ReLU masks, backward, no autograd) on its own
-  weights and the batch, without the optimizer's steps, the soft update or the metrics;
 - ``GEMM floor``: the update's matrix products alone, as plain ``torch.mm`` into preallocated
   outputs, no autograd, no optimizer: for DDPG 28 of them (every forward and backward product
   of the critic and actor losses; TD3 adds a second critic's, and makes the actor loss's
   products every ``policy_delay``-th call only, as its update does).
 
-``update / explicit`` is then what Adam, the soft updates and the bookkeeping cost (and, before
-the learner took its gradients by hand, autograd); ``explicit / floor`` what the products cost
-more, and the work between them, in a chain of dependent products on fresh data than repeated
-on data in cache.
+``update / floor`` is then what autograd, Adam, the soft updates and the bookkeeping cost
+besides the products, and what the products cost more in a chain of dependent products on
+fresh data than repeated on data in cache. (Until issue 48 the learner took its gradients by
+hand; the figures of that path are in docs/benchmarks, "The update".)
 """
 
 from __future__ import annotations
@@ -52,8 +47,7 @@ import numpy as np
 import torch
 
 from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg import Learner, ReplayBuffer, backprop
-from reacher_agent.ddpg.autograd import autograd_update
+from reacher_agent.ddpg import Learner, ReplayBuffer
 from unity_env.spec import ACT_DIM, OBS_DIM, OBS_SCALE
 
 
@@ -87,30 +81,6 @@ def gemm_shapes(
     return shapes, actor_loss
 
 
-def explicit_gradients(learner: Learner, batch, cfg: DDPGConfig) -> None:
-    """DDPG's critic and actor gradients, taken as the learner takes them
-    (:mod:`reacher_agent.ddpg.backprop`) into the parameters' ``.grad``: the update without
-    its optimizer steps, soft update and metrics."""
-    obs = learner.normalizer(torch.as_tensor(batch.obs))
-    next_obs = learner.normalizer(torch.as_tensor(batch.next_obs))
-    action = torch.as_tensor(batch.action)
-    actor, critic = learner.actor.net, learner.critics[0].net
-    with torch.no_grad():
-        next_q = learner.target_critics[0](next_obs, learner.target_actor(next_obs))
-        reward = torch.as_tensor(batch.reward) * cfg.reward_scale
-        q_target = reward + cfg.gamma * (1.0 - torch.as_tensor(batch.terminated)) * next_q
-        outputs = backprop.forward(critic, torch.cat([obs, action], 1))
-        backprop.backward(critic, outputs, backprop.mse_grad(outputs[-1].squeeze(-1), q_target))
-        actor_outputs = backprop.forward(actor, obs)
-        new_action = torch.tanh(actor_outputs[-1])
-        outputs = backprop.forward(critic, torch.cat([obs, new_action], 1))
-        q_grad = backprop.negative_mean_grad(outputs[-1].squeeze(-1))
-        grad = backprop.backward(critic, outputs, q_grad, weights=False, inputs=True)
-        assert grad is not None
-        grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
-        backprop.backward(actor, actor_outputs, grad)
-
-
 def timed(fn, steps: int) -> float:
     started = time.perf_counter()
     for _ in range(steps):
@@ -121,13 +91,17 @@ def timed(fn, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--algorithm", choices=["ddpg", "td3"], default="ddpg")
+    parser.add_argument("--hidden", type=int, nargs="+", help="actor and critic hidden sizes")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--blocks", type=int, default=15)
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--reproducibility", choices=cpu_paths.CHOICES, default="machine",
                         help="the code paths (train.reproducibility)")  # fmt: skip
     args = parser.parse_args()
-    cfg = DDPGConfig(algorithm=args.algorithm)
+    sizes = (
+        {} if args.hidden is None else {"actor_hidden": args.hidden, "critic_hidden": args.hidden}
+    )
+    cfg = DDPGConfig(algorithm=args.algorithm, **sizes)
     learner = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     rng = np.random.default_rng(0)
     replay = ReplayBuffer(200_000, OBS_DIM, ACT_DIM)
@@ -138,7 +112,6 @@ def main() -> None:
                          rng.random(n).astype(np.float32) * 0.1, obs,
                          np.zeros(n, dtype=np.float32))  # fmt: skip
     batch = replay.sample(cfg.batch_size, rng)
-    by_autograd = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     with_torch_optim = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     with_torch_optim.actor_optimizer = torch.optim.Adam(
         with_torch_optim.actor.parameters(), lr=cfg.actor_lr, fused=True
@@ -164,10 +137,7 @@ def main() -> None:
     cases = {
         "sample + update": lambda: learner.update(replay.sample(cfg.batch_size, rng)),
         "update": lambda: learner.update(batch),
-        "update, autograd": lambda: autograd_update(by_autograd, batch),
         "update, torch.optim": lambda: with_torch_optim.update(batch),
-        **({} if cfg.algorithm == "td3" else
-           {"explicit": lambda: explicit_gradients(learner, batch, cfg)}),
         "GEMM floor": floor,
     }  # fmt: skip
     print(f"{args.algorithm}, batch {cfg.batch_size}, actor {cfg.actor_hidden}, critic "
@@ -188,10 +158,6 @@ def main() -> None:
         print(f"{threads} thread{'s' if threads > 1 else ''}: " + ", ".join(
             f"{name} {ms * 1e3:.2f} ms" for name, ms in medians.items())
             + f"; update / floor {medians['update'] / medians['GEMM floor']:.2f}x"
-            + f", autograd / update {medians['update, autograd'] / medians['update']:.2f}x"
-            + (f", update / explicit {medians['update'] / medians['explicit']:.2f}x, "
-               f"explicit / floor {medians['explicit'] / medians['GEMM floor']:.2f}x"
-               if "explicit" in medians else "")
             + f"; floor {gflops:.1f} GFLOP/s")  # fmt: skip
 
 

@@ -13,10 +13,11 @@ it, and gamma^k discounts the bootstrap.
     actor_loss = -Q(obs, actor(obs)).mean()
 
 TD3 adds twin critics (the smaller target Q), target policy smoothing (clipped noise on the
-target action) and delayed actor and target updates. The gradients of the two losses are
-taken by hand (:mod:`reacher_agent.ddpg.backprop`: autograd's kernels and bits, without its
-graph). It knows no environment and no logging backend: :meth:`Learner.update` returns its
-metrics as a dict.
+target action) and delayed actor and target updates. The gradients are autograd's: gradients
+written out by hand saved 1.6% of a learning episode at [400, 300] and nothing at [256, 128]
+or [128, 128] (issue 48's rule kept them only for 5% or more; docs/benchmarks, "The update").
+It knows no environment and no logging backend: :meth:`Learner.update` returns its metrics as
+a dict.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import torch
 from torch import nn
 
 from reacher_agent.config import DDPGConfig
-from reacher_agent.ddpg import backprop
 from reacher_agent.ddpg.adam import FusedAdam
 from reacher_agent.ddpg.networks import Actor, Critic, ObsNormalizer
 from reacher_agent.ddpg.profiled import Profiled, Tensors
@@ -82,8 +82,6 @@ class Learner:
                 Critic(obs_dim, act_dim, config.critic_hidden).to(device)
                 for _ in range(2 if self.td3 else 1)
             )
-        for net in (self.actor.net, *(critic.net for critic in self.critics)):
-            backprop.check_mlp(net)  # the update's gradients are written for mlp()'s shape
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
         # the soft updates' parameters, listed once (Module.parameters() walks the modules
@@ -106,61 +104,58 @@ class Learner:
         """Fold newly seen raw observations ``[n, obs_dim]`` into the normalizer."""
         self.normalizer.update(obs)
 
-    @torch.no_grad()  # the gradients are taken by hand (backprop's docstring has why)
     def update(self, batch: Batch) -> dict[str, float]:
-        """One gradient step on ``batch``; returns the losses and the mean Q."""
-        cfg = self.config
+        """One gradient step on ``batch``: the critics regress on the target, then (every
+        ``policy_delay`` steps for TD3) the actor ascends the first critic and the targets
+        follow. Returns the losses and the mean Q."""
         obs = self.normalizer(self._tensor(batch.obs))
-        next_obs = self.normalizer(self._tensor(batch.next_obs))
         action = self._tensor(batch.action)
-        reward = self._tensor(batch.reward) * cfg.reward_scale
-        terminated = self._tensor(batch.terminated)
+        q_target = self.target(batch)
+        q_values = [critic(obs, action) for critic in self.critics]
+        critic_loss = sum(nn.functional.mse_loss(q, q_target) for q in q_values)
+        self.critic_optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        self.updates += 1
+        metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].detach().mean().item()}
+        if self.updates % (self.config.policy_delay if self.td3 else 1) == 0:
+            actor_loss = self.actor_loss(obs)
+            self.actor_optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            soft_update(self.soft_targets, self.soft_sources, self.config.tau)
+            metrics["actor_loss"] = actor_loss.item()
+        return metrics
 
+    @torch.no_grad()
+    def target(self, batch: Batch) -> torch.Tensor:
+        """``reward + discount * (1 - terminated) * Q'(next_obs, actor'(next_obs))``: a truncated
+        transition has ``terminated`` 0 and bootstraps; the discount is gamma, or for an n-step
+        window gamma to its length (the batch's ``discount``). TD3: the smaller of the twin
+        targets, at a target action smoothed by clipped noise."""
+        cfg = self.config
+        next_obs = self.normalizer(self._tensor(batch.next_obs))
         next_action = self.target_actor(next_obs)
         if self.td3:
             noise = torch.randn(next_action.shape, generator=self.generator, device=self.device)
             noise = (noise * cfg.target_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
             next_action = (next_action + noise).clamp(-1.0, 1.0)
         next_q = self.target_critics[0](next_obs, next_action)
-        if self.td3:  # the smaller of the twin targets
+        if self.td3:
             next_q = torch.minimum(next_q, self.target_critics[1](next_obs, next_action))
-        # a truncated transition has terminated = 0: its target bootstraps; an n-step one's
-        # reward covers its window, and the bootstrap is discounted by gamma to its length
-        if batch.discount is None:
-            q_target = reward + cfg.gamma * (1.0 - terminated) * next_q
-        else:
-            q_target = reward + self._tensor(batch.discount) * (1.0 - terminated) * next_q
+        discount = cfg.gamma if batch.discount is None else self._tensor(batch.discount)
+        reward = self._tensor(batch.reward) * cfg.reward_scale
+        return reward + discount * (1.0 - self._tensor(batch.terminated)) * next_q
 
-        # critic_loss = mse(Q(obs, action), q_target), summed over the critics; its gradient
-        q_values, critic_losses = [], []
-        for critic in self.critics:
-            outputs = backprop.forward(critic.net, torch.cat([obs, action], dim=-1))
-            q_values.append(outputs[-1].squeeze(-1))
-            loss, grad = backprop.mse_loss(q_values[-1], q_target)
-            backprop.backward(critic.net, outputs, grad)
-            critic_losses.append(loss)
-        critic_loss = sum(critic_losses)
-        self.critic_optimizer.step()
-        self.updates += 1
-
-        metrics = {"critic_loss": critic_loss.item(), "q": q_values[0].mean().item()}
-        if self.updates % (cfg.policy_delay if self.td3 else 1) == 0:
-            # actor_loss = -Q(obs, actor(obs)).mean(), with the critic just updated: its
-            # gradient flows back through the critic to its action input (the critic's own
-            # weight gradients are not needed), through the tanh, then through the actor
-            actor_outputs = backprop.forward(self.actor.net, obs)
-            new_action = torch.tanh(actor_outputs[-1])
-            critic = self.critics[0]
-            outputs = backprop.forward(critic.net, torch.cat([obs, new_action], dim=-1))
-            actor_loss, grad = backprop.negative_mean(outputs[-1].squeeze(-1))
-            grad = backprop.backward(critic.net, outputs, grad, weights=False, inputs=True)
-            assert grad is not None
-            grad = backprop.tanh_grad(grad[:, obs.shape[1] :], new_action)
-            backprop.backward(self.actor.net, actor_outputs, grad)
-            self.actor_optimizer.step()
-            soft_update(self.soft_targets, self.soft_sources, cfg.tau)
-            metrics["actor_loss"] = actor_loss.item()
-        return metrics
+    def actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
+        """``-Q(obs, actor(obs)).mean()`` under the first critic, whose own parameters get no
+        gradient: it flows through the critic's action input to the actor."""
+        critic = self.critics[0]
+        critic.requires_grad_(False)
+        try:
+            return -critic(obs, self.actor(obs)).mean()
+        finally:
+            critic.requires_grad_(True)
 
     # -- what reward profiling and checkpoints see -------------------------------------------
 
