@@ -46,6 +46,7 @@ nav:
       - The stand-in environment: benchmarks/standin.md
       - DDPG and TD3 until solved: benchmarks/until-solved.md
       - The update budget: benchmarks/update-budget.md
+      - The networks' size and n-step targets: benchmarks/size-nstep.md
       - The update: benchmarks/update.md
       - Code paths: benchmarks/code-paths.md
       - Training beside other work: benchmarks/contention.md

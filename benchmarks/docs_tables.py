@@ -542,6 +542,16 @@ def findings_table() -> str:
             "robustness.md",
         ),
         (
+            "Does pipelining change what is learned (5 paired seeds, SPR)?",
+            _both(
+                [
+                    (k, compared("pipeline", "pipeline=True", "pipeline=False")[m])
+                    for k, m in (("solved", "solved"), ("final policy", "final_eval"))
+                ]
+            ),
+            "pipelining.md",
+        ),
+        (
             "Does the final round deploy a better model than the last policy?",
             f"Default, {deployed_against_last('4x1-b256')}. All: {deployed_against_last()}",
             "final-round.md",
@@ -585,3 +595,87 @@ def findings_table() -> str:
         title = page.removesuffix(".md").replace("-", " ").capitalize()
         lines.append(f"| {question} | {answer} | [{title}]({page}) |")
     return "\n".join(lines)
+
+
+# -- issue 48: the networks' size and n-step targets ------------------------------------------
+
+SIZE_NSTEP = STUDY / "size-nstep"
+TODAY = "4x1-b256-h400x300-n1"  # the default the study weighs the others against
+
+
+def size_nstep_table() -> str:
+    """Each setting's trials so far (their wall clocks ran side by side: not shown here; the
+    quiet ones are measured apart)."""
+    rows = trial_rows(SIZE_NSTEP)
+    if not rows:
+        return "(no trial finished yet)"
+    table = ub.table(rows, {}, 13.3)
+    header, _, *body = table.splitlines()
+
+    def drop(line: str) -> str:
+        cells = line.split(" | ")
+        del cells[3]  # the estimated wall clock: it needs a quiet learning episode per setting
+        return " | ".join(cells)
+
+    header = drop(header)
+    return "\n".join([header, "|---" * (header.count(" | ") + 1) + "|", *map(drop, body)])
+
+
+def size_nstep_against(base: str = TODAY) -> str:
+    """Each setting minus today's default, paired by seed, where both ran."""
+    rows = trial_rows(SIZE_NSTEP)
+    if not any(r["setting"] == base for r in rows):
+        return f"(no trial of {base}, today's default, finished yet: nothing to pair with)"
+    by = {(r["setting"], r["seed"]): r for r in rows}
+    lines = [f"| setting | seeds paired with {base} | solved episode | first deterministic "
+             ">= 30 | final policy |", "|---|---|---|---|---|"]  # fmt: skip
+    count = 0
+    for setting in sorted({r["setting"] for r in rows} - {base}):
+        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+        if not seeds:
+            continue
+        cells = []
+        for key, words in (("solved_episode", ("later", "earlier")),
+                           ("first_deterministic_30", ("later", "earlier")),
+                           ("final_eval", ("higher", "lower"))):  # fmt: skip
+            p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
+            cells.append(interval(p) + ("" if p["ci_t"] is None else f", {verdict(p, *words)}"))
+            count += p["ci_t"] is not None
+        lines.append(f"| {setting} | {', '.join(map(str, seeds))} | " + " | ".join(cells) + " |")
+    return (
+        f"Paired by seed against {base}, mean [95% t interval]; {count} intervals, "
+        "uncorrected:\n\n" + "\n".join(lines)
+    )
+
+
+# -- issue 21: what pipelining learns ----------------------------------------------------------
+
+STUDIES["pipeline"] = (
+    ("pipeline",),
+    {"pipeline=False": "unpipelined", "pipeline=True": "pipelined"},
+    ("pipeline=False",),
+)
+
+
+def pipeline_table() -> str:
+    """Each seed's solved episode and final policy, pipelined or not, and the paired
+    differences (with the smallest difference these seeds could detect)."""
+    t = study("pipeline")
+    lines = ["| | solved at | final policy | final training score (last 10) |",
+             "|---|---|---|---|"]  # fmt: skip
+    for label in ("pipeline=False", "pipeline=True"):
+        row = t[label]
+        lines.append(f"| {name('pipeline', label)} | {seeds_list(row['solved'])} | "
+                     f"{seeds_list(row['final_eval'], 2)} | {row['final_mean']:.2f} ± "
+                     f"{row['final_std']:.2f} (n = {len(row['seeds'])}) |")  # fmt: skip
+    d = compared("pipeline", "pipeline=True", "pipeline=False")
+    lines.append(
+        "| pipelined - unpipelined | "
+        + " | ".join(interval(d[k]) for k in ("solved", "final_eval", "final"))
+        + " |"
+    )
+    detectable = f"{d['solved']['mde']:.1f} episodes or {d['final_eval']['mde']:.1f} points"
+    verdicts = {verdict(d[k]) for k in ("solved", "final_eval", "final")}
+    return ("\n".join(lines) + f"\n\n3 intervals, uncorrected: "
+            f"{'none resolved' if verdicts == {'not resolved'} else 'see the table'}; these "
+            f"seeds could not have detected less than about {detectable}.")  # fmt: skip
