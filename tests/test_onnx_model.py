@@ -51,9 +51,12 @@ def standin_observations(n, seed=0):
     return np.concatenate(rows)[:n]
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    learner = trained_like_learner()
+# the hidden sizes issue 48's study weighs ([400, 300] today's default): each model passes the
+# same ML-Agents layout checks
+@pytest.fixture(scope="module", params=[(64, 32), (128, 128), (256, 128), (400, 300)],
+                ids=lambda sizes: "x".join(map(str, sizes)))  # fmt: skip
+def exported(tmp_path_factory, request):
+    learner = trained_like_learner(actor_hidden=request.param)
     path = export_policy(learner, tmp_path_factory.mktemp("model") / "Reacher.onnx")
     return learner, path
 
