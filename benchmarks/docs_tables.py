@@ -679,3 +679,24 @@ def pipeline_table() -> str:
     return ("\n".join(lines) + f"\n\n3 intervals, uncorrected: "
             f"{'none resolved' if verdicts == {'not resolved'} else 'see the table'}; these "
             f"seeds could not have detected less than about {detectable}.")  # fmt: skip
+
+
+def pairing_check(key: str) -> str:
+    """How far each setting's curves equal those it is compared with, seed by seed: what makes
+    them a pair (runs of other hosts or commits pair only as far as their curves agree)."""
+    parts = []
+    for label, row in study(key).items():
+        if label == "variant=vanilla":
+            continue
+        for against, prefix in row["equal_prefix"].items():
+            if not prefix:
+                continue
+            other = "vanilla" if against == "baseline" else short(key, against)
+            low, high = min(prefix.values()), max(prefix.values())
+            span = f"{low}" if low == high else f"{low}-{high}"
+            parts.append(f"{short(key, label)} and {other}, the first {span} episodes")
+    return (
+        "Pairing checked from the records (the curves of a seed equal, bit for bit, for): "
+        + "; ".join(parts)
+        + "."
+    )
