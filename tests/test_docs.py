@@ -59,3 +59,29 @@ def test_every_generated_block_is_what_its_source_gives_today(monkeypatch):
     assert stale == [], (
         f"stale: {stale}; regenerate with .venv/bin/cog -r -I benchmarks {' '.join(stale)}"
     )
+
+
+def test_the_readmes_picture_is_what_its_command_draws_from_the_records(tmp_path):
+    # the caption's command, run as written (its glob expanded, its --out in a scratch folder)
+    import glob
+    import shlex
+    import subprocess
+    import sys
+
+    import numpy as np
+    from PIL import Image
+
+    caption = re.search(r"by `(python benchmarks/plot_curves\.py[^`]*)`", ROOT.joinpath(
+        "README.md").read_text(), flags=re.S)  # fmt: skip
+    assert caption is not None, "the README's picture names the command that draws it"
+    args = shlex.split(caption.group(1).replace("\n", " "))
+    out = args.index("--out") + 1
+    picture, args[out] = ROOT / args[out], str(tmp_path / "curve.png")
+    runs = [x for a in args[2:] for x in (sorted(glob.glob(a, root_dir=ROOT)) if "*" in a else [a])]
+    result = subprocess.run([sys.executable, args[1], *runs], cwd=ROOT, capture_output=True,
+                            text=True)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    drawn, committed = (np.asarray(Image.open(p).convert("RGB")) for p in (tmp_path / "curve.png",
+                                                                           picture))  # fmt: skip
+    assert drawn.shape == committed.shape
+    assert (drawn != committed).any(axis=-1).mean() < 0.001  # the same picture, pixel for pixel
