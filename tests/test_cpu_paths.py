@@ -117,25 +117,37 @@ def described(monkeypatch):
 
 
 @pytest.mark.parametrize(
-    ("repeat", "choice", "threads", "expect", "says"),
-    [(True, "machine", 0, "adaptive", "for any thread count and load"),
-     (False, "machine", 0, 1, "computes on one thread"),
-     (False, "machine", 2, 2, "with 2 threads only"),
-     (True, "every_cpu", 0, 1, "every x86-64 CPU")],
-    ids=["intel", "amd", "amd-fixed", "every-cpu"],
+    ("repeat", "measured", "choice", "threads", "expect", "says"),
+    [(True, None, "machine", 0, "adaptive", "for any thread count and load"),
+     (False, True, "machine", 0, "adaptive", "measured at the start"),
+     (False, False, "machine", 0, 1, "computes on one thread"),
+     (False, False, "machine", 2, 2, "with 2 threads only"),
+     (True, None, "every_cpu", 0, 1, "every x86-64 CPU")],
+    ids=["intel", "amd-products-repeat", "amd", "amd-fixed", "every-cpu"],
 )  # fmt: skip
 def test_the_thread_count_adapts_only_where_it_cannot_change_the_curve(
-    described, repeat, choice, threads, expect, says
+    described, monkeypatch, repeat, measured, choice, threads, expect, says
 ):
     import torch
 
+    from reacher_agent.training import threads as module
+
+    def probe(config, counts):  # what the run's networks do at each count, here given
+        assert measured is not None, "measured only without MKL's strict mode, under machine"
+        assert list(counts) == [1, 2]
+        return measured
+
+    monkeypatch.setattr(module, "update_repeats", probe)
+    monkeypatch.setattr(module, "usable_cpus", lambda: 2.0)
     before = torch.get_num_threads()
+    torch.set_num_threads(2)
     described(repeat)
     config = build_config({"train": {"reproducibility": choice, "torch_threads": threads}})
     try:
         governor, host = govern_threads(config)
         assert host["torch_threads"] == expect and says in host["message"]
         assert governor.adaptive is (expect == "adaptive")
+        assert host["products_repeat_for_any_thread_count"] is (repeat or bool(measured))
     finally:
         torch.set_num_threads(before)
 

@@ -1,5 +1,7 @@
 """The episode loop moves data between env, policy, replay and learner, on schedule."""
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -48,9 +50,18 @@ class ConstantPolicy:
 class Ticks:
     threads = 1
     count = 0
+    updating_now = False
+    rounds = 0
 
     def tick(self):
+        assert not self.updating_now  # after the round, outside it
         self.count += 1
+
+    @contextlib.contextmanager
+    def updating(self):
+        self.updating_now, self.rounds = True, self.rounds + 1
+        yield
+        self.updating_now = False
 
 
 class RecordingLearner:
@@ -103,7 +114,7 @@ def test_episode_with_learning_stores_every_arm_and_updates_on_schedule():
     assert all(len(b.obs) == 4 for b in learner.batches)
     assert len(learner.seen) == 5 and learning.decisions_done == 5
     assert result.losses == {"critic_loss": 1.0, "q": 2.0}
-    assert ticks.count == 2  # told after each round of updates
+    assert ticks.count == ticks.rounds == 2  # the updates inside it, told after each round
     assert result.learn_time > 0
 
 

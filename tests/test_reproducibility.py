@@ -8,20 +8,20 @@ from pathlib import Path
 import pytest
 from helpers import DATA, curve, records, train
 
-from reacher_agent.training import cpu_paths
-
 
 def test_the_thread_count_does_not_change_the_curve(tmp_path):
     """The same machine, seed and config: the same curve for the thread counts a run may use.
-    Where MKL's strict mode holds (Intel), 1 and 2 threads; elsewhere (AMD) the count that
-    adapts to the load stays at one thread, and gives what one fixed thread gives."""
+    Where its matrix products repeat for any thread count (MKL's strict mode on Intel, or, on
+    AMD, as the run measured its networks at the start), 1 and 2 threads; elsewhere the count
+    that adapts to the load stays at one thread, and gives what one fixed thread gives."""
     # The paper's network sizes, whose matrix products MKL would otherwise split differently
     # for 1 and 2 threads at these 4-arm batch sizes; profiling every episode (small batches).
     common = ["--episodes", "2", "--seed", "2", "--set", "profiling.every_episodes=1",
               "--set", "ddpg.actor_hidden=[400,300]",
               "--set", "ddpg.critic_hidden=[400,300]"]  # fmt: skip
     train(tmp_path, "--run-id", "one", *common, "--set", "train.torch_threads=1")
-    if cpu_paths.describe()["products_repeat_for_any_thread_count"]:
+    (host,) = records(tmp_path / "one", "host")
+    if host["products_repeat_for_any_thread_count"]:
         # Two fixed threads beside the suite's other tests (pytest-xdist) would spin for cores
         # they don't get (reacher_agent.training.threads); sleeping threads compute the same bits.
         train(tmp_path, "--run-id", "other", *common, "--set", "train.torch_threads=2",

@@ -59,16 +59,21 @@ def test_products_repeat_as_the_cpu_promises():
 def test_a_requested_count_is_fixed(monkeypatch):
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     governor = ThreadGovernor(requested=3)
-    assert not governor.adaptive and torch.get_num_threads() == 3
+    assert not governor.adaptive and governor.threads == 3
     governor.tick()
-    assert torch.get_num_threads() == 3
+    assert governor.threads == 3
+    # the updates compute on it; everything else (acting: a few rows) on one thread
+    assert torch.get_num_threads() == 1
+    with governor.updating():
+        assert torch.get_num_threads() == 3
+    assert torch.get_num_threads() == 1
 
 
 def test_omp_num_threads_fixes_it_too(monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
     torch.set_num_threads(1)  # what torch made of it at start
     governor = ThreadGovernor(requested=0)
-    assert not governor.adaptive and torch.get_num_threads() == 1
+    assert not governor.adaptive and governor.threads == 1
 
 
 class ScriptedLoad(ThreadGovernor):
@@ -76,7 +81,8 @@ class ScriptedLoad(ThreadGovernor):
 
     def __init__(self, loads, cpus):
         super().__init__(requested=0)
-        self.adaptive, self.cpus, self.most, self.loads = True, cpus, int(cpus), list(loads)
+        self.adaptive, self.cpus, self.loads = True, cpus, list(loads)
+        self.most = self.threads = int(cpus)
 
     def others(self):
         return self.loads.pop(0)
@@ -85,11 +91,11 @@ class ScriptedLoad(ThreadGovernor):
 def test_adaptive_count_follows_the_free_cores_after_two_agreeing_measurements(monkeypatch):
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     governor = ScriptedLoad([1.0, 0.2, 1.0, 1.0, 1.1, 0.0, 0.0, 3.5, 3.5], cpus=4)
-    torch.set_num_threads(4)
     seen = []
     for _ in range(9):
         governor.tick()
-        seen.append(torch.get_num_threads())
+        with governor.updating():
+            seen.append(torch.get_num_threads())
     # one busy core: 3 threads, but only once two measurements agree; an idle machine: all 4;
     # more load than cores: still one
     assert seen == [4, 4, 4, 3, 3, 3, 4, 4, 1]
@@ -121,4 +127,30 @@ def test_no_proc_stat_leaves_torch_alone(monkeypatch, tmp_path):
     monkeypatch.setattr(threads, "PROC_STAT", tmp_path / "missing")
     torch.set_num_threads(2)
     governor = ThreadGovernor(requested=0)
-    assert not governor.adaptive and torch.get_num_threads() == 2
+    assert not governor.adaptive and governor.threads == 2  # torch's default, for the updates
+
+
+def test_the_networks_are_measured_at_each_thread_count(monkeypatch):
+    from reacher_agent.config import build_config
+
+    config = build_config({"ddpg": {"actor_hidden": [16, 8], "critic_hidden": [16, 8]}})
+    torch.manual_seed(5)
+    state = torch.random.get_rng_state()
+    torch.set_num_threads(3)
+    assert threads.update_repeats(config, range(2, 3))  # one count: nothing to differ from
+    assert torch.equal(torch.random.get_rng_state(), state)  # the process's generator untouched
+    assert torch.get_num_threads() == 3  # and its thread count left as it was
+    # (a real difference: on an AMD EPYC, MKL splits this network's 16x8 weight gradients
+    # across 2 threads, changing their bits, and none of [128, 128]'s or [400, 300]'s: the
+    # curves themselves are compared in test_reproducibility)
+    seen = []
+    real = torch.nn.functional.linear
+
+    def linear(x, weight, bias=None):  # a product whose bits change with the thread count
+        seen.append((x.shape[0], torch.get_num_threads()))
+        return real(x, weight, bias) + 1e-6 * torch.get_num_threads()
+
+    monkeypatch.setattr(torch.nn.functional, "linear", linear)
+    assert not threads.update_repeats(config, range(1, 3))
+    # each count: the actor, then the critic on its actions, on the batch, three layers each
+    assert seen == [(256, count) for count in (1, 2) for _ in range(6)]

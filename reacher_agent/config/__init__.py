@@ -96,8 +96,9 @@ class TrainConfig(Section):
     stop_when_solved: bool = True  # stop at the solved episode
     solved_score: float = 30.0  # trailing mean of the per-episode mean score over arms
     solved_window: PositiveInt = 100  # episodes in that trailing mean
-    # 0: adapt to the load, one thread per core that other processes leave free (at most
-    # torch's default); a number fixes it (so does OMP_NUM_THREADS). Results do not depend on it.
+    # the updates' threads (acting computes on one). 0: adapt to the load, one per core that
+    # other processes leave free (at most torch's default), where that cannot change the curve,
+    # else one; a number fixes it (so does OMP_NUM_THREADS), its curve then that count's.
     torch_threads: NonNegativeInt = 0
     # machine: each CPU's fastest code paths; the same seed gives the same curve on this
     # machine for any load. every_cpu: the same curve on every x86-64 CPU with AVX2, Intel or

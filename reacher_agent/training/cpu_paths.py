@@ -9,8 +9,10 @@ batch size unless its strict mode holds. Two choices:
   torch's best kernels). The same seed and config give the same curve on the same machine, for
   any load, a resumed run included. Where MKL's strict mode holds (Intel CPUs with AVX2 or
   later: MKL's documentation) the thread count adapts to the load without changing the curve;
-  elsewhere (AMD CPUs, where MKL takes no Intel branch and so has no strict mode) products
-  repeat only at a fixed thread count, and the learner computes on one thread unless
+  elsewhere (AMD CPUs, where MKL takes no Intel branch and so has no strict mode) whether a
+  product repeats at another thread count depends on its shape: a run measures its own update
+  at each count it may use (:func:`reacher_agent.training.threads.update_repeats`) and adapts
+  where all of them repeat; where one does not, the updates compute on one thread unless
   ``train.torch_threads`` fixes another count.
 - ``every_cpu``: the same curve on every x86-64 CPU with AVX2 and FMA, Intel or AMD: MKL's
   ``COMPATIBLE`` branch (the one branch MKL runs the same on every vendor) and torch's AVX2

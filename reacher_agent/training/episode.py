@@ -110,11 +110,12 @@ class StoreAndLearn:
 
     def learn(self, due: int) -> list[dict]:
         """Make ``due`` updates; their losses."""
-        losses = []
-        for _ in range(due):
-            batch = self.replay.sample(self.schedule.batch_size, self.rng)
-            losses.append(self.learner.update(batch))
-        if due and self.threads is not None:
+        if not due:
+            return []
+        with self.threads.updating() if self.threads is not None else contextlib.nullcontext():
+            losses = [self.learner.update(self.replay.sample(self.schedule.batch_size, self.rng))
+                      for _ in range(due)]  # fmt: skip
+        if self.threads is not None:
             self.threads.tick()
         return losses
 
