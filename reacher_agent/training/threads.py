@@ -199,9 +199,9 @@ def govern_threads(config: Config) -> tuple[ThreadGovernor, dict[str, Any]]:
         )
     elif measured:
         promise = (
-            "MKL has no strict mode here, but this learner's matrix products, measured at the "
-            "start, give the same bits for every thread count it may use: the curve repeats on "
-            "this machine for any thread count and load"
+            "MKL has no strict mode here, but this run's update, measured at the start, gives "
+            "the same bits at every thread count it may use: the curve repeats on this machine "
+            "for any thread count and load"
         )
     elif any_count:
         promise = "the curve repeats on this machine for any thread count and load"
