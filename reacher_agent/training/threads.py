@@ -139,10 +139,10 @@ def update_repeats(config: Config, counts: range) -> bool:
     """Whether an update of this run's networks gives the same bits at every thread count in
     ``counts``: the actor forward on a batch, the critic's Q of its actions forward and back,
     weight gradients and all (every product of an update, at its shapes and in its layouts;
-    acting computes on one thread, :class:`ThreadGovernor`). MKL splits
-    a product's sum across threads (which changes its bits), or not, by its shape and the
-    thread count, never by the values, so one pass per count says it. Random inputs; the
-    process's random generator and torch's thread count are left as they were."""
+    acting computes on one thread, :class:`ThreadGovernor`). MKL splits a product's sum across
+    threads (which changes its bits), or not, by its shape and the thread count, never by the
+    values, so one pass per count says it. Random inputs; the process's random generator and
+    torch's thread count are left as they were."""
     from reacher_agent.ddpg.networks import Actor, Critic
 
     d = config.ddpg
