@@ -92,10 +92,6 @@ def episode_record(e):
     }  # fmt: skip
 
 
-@pytest.mark.skipif(
-    chromium_path() is None and not os.environ.get("REACHER_REQUIRE_CHROMIUM"),
-    reason="needs Debian's chromium (.ci/run installs it and requires this test)",
-)
 def profiling_record(e):
     k = e // 10  # a round every 10 episodes: mix scored between old and new, new wins 2-0
     scores = {"old": [5.0 + k, 6.0 + k], "new": [10.0 + 3 * k, 12.0 + 3 * k],
@@ -104,6 +100,10 @@ def profiling_record(e):
             "ballots": {"old": 0, "new": 2, "mix": 0}, "winner": "new"}  # fmt: skip
 
 
+@pytest.mark.skipif(
+    chromium_path() is None and not os.environ.get("REACHER_REQUIRE_CHROMIUM"),
+    reason="needs Debian's chromium (.ci/run installs it and requires this test)",
+)
 def test_web_viewer_on_loopback_shows_the_returns_and_profiling_plots(tmp_path):
     web, grpc = free_port(), free_port()
     sink = RerunSink("serve", "web-test", num_arms=4, path=tmp_path / "w.rrd", web_port=web,
