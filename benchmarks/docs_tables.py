@@ -23,7 +23,7 @@ from typing import Any
 import update_budget as ub
 
 from reacher_agent.metrics.jsonl import read_records
-from reacher_agent.sweeps.study import paired, summarize
+from reacher_agent.sweeps.study import host_name, paired, summarize
 
 STUDY = Path("benchmarks/study")
 
@@ -646,6 +646,38 @@ def size_nstep_against(base: str = TODAY) -> str:
         f"Paired by seed against {base}, mean [95% t interval]; {count} intervals, "
         "uncorrected:\n\n" + "\n".join(lines)
     )
+
+
+SIZE_NSTEP_QUIET = STUDY / "size-nstep-quiet"
+
+
+def size_nstep_quiet() -> str:
+    """The quiet wall clocks: one ``reacher-train`` at a time, nothing else running
+    (``bench_train.py``), the thread count as the default chooses it; and whether each run's
+    curve is its study trial's, bit for bit (the trials ran on one thread, some on another host)."""
+    lines = ["| setting | seed | host | torch threads | solved episode | wall clock to solve | "
+             "final round | same curve as the trial |", "|---" * 8 + "|"]  # fmt: skip
+    for folder in sorted(SIZE_NSTEP_QUIET.glob("*_seed-*")):
+        setting, seed = folder.name.rsplit("_seed-", 1)
+        records = read_records(folder / "metrics.jsonl")
+        host = next(r for r in records if r["event"] == "host")
+        solved = next(r for r in records if r["event"] == "solved")
+        final = next(r for r in records if r["event"] == "final")
+        scores = [r["scores"] for r in records if r["event"] == "episode"]
+        trial = SIZE_NSTEP / folder.name / "metrics.jsonl"
+        if trial.exists():
+            theirs = [r["scores"] for r in read_records(trial) if r["event"] == "episode"]
+            same = "yes" if theirs[: len(scores)] == scores else "no"
+        else:
+            same = "(no trial)"
+        threads = sorted({r["torch_threads"] for r in records if r["event"] == "episode"})
+        lines.append(
+            f"| {setting} | {seed} | {host_name(host)} | {host['torch_threads']} "
+            f"({', '.join(map(str, threads))}) | {solved['episode']} | "
+            f"{solved['wall_time'] / 60:.2f} min | {final['eval_time']:.1f} s, deployed "
+            f"{final['winner']} ({final['score']:.2f}) | {same} |"
+        )
+    return "\n".join(lines)
 
 
 # -- issue 21: what pipelining learns ----------------------------------------------------------

@@ -67,3 +67,37 @@ def test_the_findings_say_not_resolved_where_the_records_interval_crosses_zero()
     assert f"Worst drop three_points - vanilla {docs_tables.interval(p)}, not resolved" in table
     # the control collapsed: "no collapse in any setting" cannot be said
     assert "the control (scope `actor_critic`, `restore: parameters`) collapses" in table
+
+
+def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypatch):
+    def run(folder, scores):
+        folder.mkdir(parents=True)
+        host = {
+            "event": "host",
+            "cpu_model": "AMD EPYC",
+            "cpu_family": 25,
+            "cpu_model_number": 1,
+            "cpu_stepping": 1,
+            "torch_threads": "adaptive",
+        }
+        episodes = [{"event": "episode", "scores": s, "torch_threads": 2} for s in scores]
+        ends = [
+            {"event": "solved", "episode": 2, "wall_time": 150.0},
+            {"event": "final", "eval_time": 1.25, "winner": "accepted", "score": 39.0},
+        ]
+        records = [host, *episodes, *ends]
+        (folder / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+
+    quiet, trials = tmp_path / "quiet", tmp_path / "trials"
+    monkeypatch.setattr(docs_tables, "SIZE_NSTEP_QUIET", quiet)
+    monkeypatch.setattr(docs_tables, "SIZE_NSTEP", trials)
+    run(quiet / "4x1-h128-n3_seed-0", [[1.0, 2.0], [3.0, 4.0]])
+    run(trials / "4x1-h128-n3_seed-0", [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])  # ran on after solving
+    run(quiet / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.5]])
+    run(trials / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.0]])
+    run(quiet / "4x1-h128-n3_seed-2", [[1.0, 2.0]])
+    rows = docs_tables.size_nstep_quiet().splitlines()[2:]
+    assert rows[0] == ("| 4x1-h128-n3 | 0 | AMD EPYC (family 25 model 1 stepping 1) | adaptive (2) "
+                       "| 2 | 2.50 min | 1.2 s, deployed accepted (39.00) | yes |")  # fmt: skip
+    assert rows[1].endswith("| no |")
+    assert rows[2].endswith("| (no trial) |")
