@@ -603,10 +603,10 @@ SIZE_NSTEP = STUDY / "size-nstep"
 TODAY = "4x1-b256-h400x300-n1"  # the default the study weighs the others against
 
 
-def size_nstep_table() -> str:
+def size_nstep_table(folder: Path = SIZE_NSTEP) -> str:
     """Each setting's trials so far (their wall clocks ran side by side: not shown here; the
     quiet ones are measured apart)."""
-    rows = trial_rows(SIZE_NSTEP)
+    rows = trial_rows(folder)
     if not rows:
         return "(no trial finished yet)"
     table = ub.table(rows, {}, 13.3)
