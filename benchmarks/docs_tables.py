@@ -657,11 +657,13 @@ def size_nstep_quiet() -> str:
     curve is its study trial's, bit for bit (the trials ran on one thread, some on another host)."""
     lines = ["| setting | seed | host | torch threads | solved episode | wall clock to solve | "
              "final round | same curve as the trial |", "|---" * 8 + "|"]  # fmt: skip
+    by_setting: dict[str, list[tuple[int, float]]] = {}
     for folder in sorted(SIZE_NSTEP_QUIET.glob("*_seed-*")):
         setting, seed = folder.name.rsplit("_seed-", 1)
         records = read_records(folder / "metrics.jsonl")
         host = next(r for r in records if r["event"] == "host")
         solved = next(r for r in records if r["event"] == "solved")
+        by_setting.setdefault(setting, []).append((solved["episode"], solved["wall_time"] / 60))
         final = next(r for r in records if r["event"] == "final")
         scores = [r["scores"] for r in records if r["event"] == "episode"]
         trial = SIZE_NSTEP / folder.name / "metrics.jsonl"
@@ -677,7 +679,13 @@ def size_nstep_quiet() -> str:
             f"{solved['wall_time'] / 60:.2f} min | {final['eval_time']:.1f} s, deployed "
             f"{final['winner']} ({final['score']:.2f}) | {same} |"
         )
-    return "\n".join(lines)
+    medians = [
+        f"{setting}: over {len(runs)} seeds, the median solved episode "
+        f"{statistics.median(e for e, _ in runs):g}, the median wall clock to solve "
+        f"{statistics.median(m for _, m in runs):.2f} min (at most {max(m for _, m in runs):.2f})"
+        for setting, runs in by_setting.items()
+    ]
+    return "\n".join(lines) + "\n\n" + "\n".join(medians)
 
 
 # -- issue 21: what pipelining learns ----------------------------------------------------------

@@ -96,8 +96,13 @@ def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypa
     run(quiet / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.5]])
     run(trials / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.0]])
     run(quiet / "4x1-h128-n3_seed-2", [[1.0, 2.0]])
-    rows = docs_tables.size_nstep_quiet().splitlines()[2:]
+    text = docs_tables.size_nstep_quiet()
+    rows = text.splitlines()[2:]
     assert rows[0] == ("| 4x1-h128-n3 | 0 | AMD EPYC (family 25 model 1 stepping 1) | adaptive (2) "
                        "| 2 | 2.50 min | 1.2 s, deployed accepted (39.00) | yes |")  # fmt: skip
     assert rows[1].endswith("| no |")
     assert rows[2].endswith("| (no trial) |")
+    assert text.splitlines()[-1] == (
+        "4x1-h128-n3: over 3 seeds, the median solved episode 2, the median wall clock to solve "
+        "2.50 min (at most 2.50)"
+    )
