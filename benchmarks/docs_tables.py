@@ -648,6 +648,57 @@ def size_nstep_against(base: str = TODAY) -> str:
     )
 
 
+CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist
+
+
+def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
+    """The issue's floors, each checked on the committed records of the chosen setting: its
+    median solved episode, every seed's deployed model, its deployed model against the previous
+    default's on their shared seeds (the 95% lower bound above -1.0), ``goal_speed`` 2."""
+    rows = trial_rows(SIZE_NSTEP)
+    mine = sorted((r for r in rows if r["setting"] == chosen), key=lambda r: r["seed"])
+    theirs = {r["seed"]: r for r in rows if r["setting"] == base}
+    solved = [r["solved_episode"] for r in mine]
+    finals = [r["final_eval"] for r in mine]
+    shared = [r for r in mine if r["seed"] in theirs]
+    p = paired([r["final_eval"] - theirs[r["seed"]]["final_eval"] for r in shared])
+    q = paired([r["solved_episode"] - theirs[r["seed"]]["solved_episode"] for r in shared])
+    low = p["ci_t"][0] if p["ci_t"] else None
+    solves = [
+        next(r for r in read_records(f / "metrics.jsonl") if r["event"] == "solved")
+        for f in sorted(SIZE_NSTEP_QUIET.glob(f"{chosen}_seed-*"))
+    ]
+    quiet = [r["wall_time"] / 60 for r in solves]
+    quiet_median = statistics.median(quiet) if quiet else float("nan")
+    goal2 = trial_rows(STUDY / "size-nstep-goal2")
+    goal2_solved = [r["solved_episode"] for r in goal2 if r["setting"] == chosen]
+
+    def mark(enough: bool, ok: bool) -> str:
+        return "(still to run)" if not enough else "holds" if ok else "**not met**"
+
+    lines = [
+        "| floor | the records | |",
+        "|---|---|---|",
+        f"| median solved episode <= 110 over 5 seeds | {statistics.median(solved):g} over "
+        f"{len(solved)} seeds ({seeds_list(solved)}) | "
+        f"{mark(len(solved) >= 5, statistics.median(solved) <= 110)} |",
+        f"| median wall clock to solve <= 4 min over 5 seeds, quiet | "
+        f"{quiet_median:.2f} min over {len(quiet)} seeds (at most {max(quiet):.2f}) | "
+        f"{mark(len(quiet) >= 5, quiet_median <= 4)} |",
+        f"| every seed's deployed model >= 37 | {seeds_list(finals, 2)} | "
+        f"{mark(len(finals) >= 5, min(finals) >= 37)} |",
+        f"| deployed model - {base}'s, paired, 95% lower bound > -1.0 | {interval(p)} over "
+        f"seeds {', '.join(str(r['seed']) for r in shared)} | "
+        f"{mark(len(shared) >= 5, low is not None and low > -1.0)} |",
+        f"| (solved episode - {base}'s, paired) | {interval(q)}, {verdict(q, 'later', 'earlier')} "
+        "| |",
+        f"| `goal_speed` 2: every one of 3 seeds solves by episode 150 | "
+        f"{seeds_list(goal2_solved) if goal2_solved else 'no trial yet'} | "
+        f"{mark(len(goal2_solved) >= 3, all(e is not None and e <= 150 for e in goal2_solved))} |",
+    ]
+    return "\n".join(lines)
+
+
 SIZE_NSTEP_QUIET = STUDY / "size-nstep-quiet"
 
 
