@@ -670,6 +670,8 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
     ]
     quiet = [r["wall_time"] / 60 for r in solves]
     quiet_median = statistics.median(quiet) if quiet else float("nan")
+    quiet_text = (f"{quiet_median:.2f} min over {len(quiet)} seeds (at most {max(quiet):.2f})"
+                  if quiet else "no quiet run yet")  # fmt: skip
     goal2 = trial_rows(STUDY / "size-nstep-goal2")
     goal2_solved = [r["solved_episode"] for r in goal2 if r["setting"] == chosen]
 
@@ -682,8 +684,7 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
         f"| median solved episode <= 110 over 5 seeds | {statistics.median(solved):g} over "
         f"{len(solved)} seeds ({seeds_list(solved)}) | "
         f"{mark(len(solved) >= 5, statistics.median(solved) <= 110)} |",
-        f"| median wall clock to solve <= 4 min over 5 seeds, quiet | "
-        f"{quiet_median:.2f} min over {len(quiet)} seeds (at most {max(quiet):.2f}) | "
+        f"| median wall clock to solve <= 4 min over 5 seeds, quiet | {quiet_text} | "
         f"{mark(len(quiet) >= 5, quiet_median <= 4)} |",
         f"| every seed's deployed model >= 37 | {seeds_list(finals, 2)} | "
         f"{mark(len(finals) >= 5, min(finals) >= 37)} |",

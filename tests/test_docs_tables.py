@@ -106,3 +106,36 @@ def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypa
         "4x1-h128-n3: over 3 seeds, the median solved episode 2, the median wall clock to solve "
         "2.50 min (at most 2.50)"
     )
+
+
+def test_the_floors_are_met_only_on_enough_seeds_and_by_their_bounds(tmp_path, monkeypatch):
+    def trial(study, setting, seed, solved, final):
+        folder = tmp_path / study / f"{setting}_seed-{seed}"
+        folder.mkdir(parents=True)
+        row = {"setting": setting, "seed": seed, "solved_episode": solved, "final_eval": final}
+        (folder / "trial.json").write_text(json.dumps(row))
+
+    monkeypatch.setattr(docs_tables, "STUDY", tmp_path)
+    monkeypatch.setattr(docs_tables, "SIZE_NSTEP", tmp_path / "size-nstep")
+    monkeypatch.setattr(docs_tables, "SIZE_NSTEP_QUIET", tmp_path / "quiet")
+    for seed, (mine, theirs) in enumerate([(105, 124), (110, 124), (108, 128), (112, 133)]):
+        trial("size-nstep", "new", seed, mine, 39.0 + seed / 10)
+        trial("size-nstep", "old", seed, theirs, 39.0)
+    trial("size-nstep-goal2", "new", 0, 151, 38.0)
+
+    def floors():
+        table = docs_tables.size_nstep_floors("new", "old").splitlines()
+        return {row.split(" | ")[0].lstrip("| "): row.rsplit(" | ", 1)[1] for row in table[2:]}
+
+    marks = floors()
+    assert marks["median solved episode <= 110 over 5 seeds"] == "(still to run) |"  # 4 seeds
+    assert marks["`goal_speed` 2: every one of 3 seeds solves by episode 150"] == "(still to run) |"
+    trial("size-nstep", "new", 4, 110, 36.5)  # a fifth seed, its deployed model under 37
+    trial("size-nstep", "old", 4, 130, 39.0)
+    trial("size-nstep-goal2", "new", 1, 140, 38.0)
+    trial("size-nstep-goal2", "new", 2, 150, 38.0)
+    marks = floors()
+    assert marks["median solved episode <= 110 over 5 seeds"] == "holds |"
+    assert marks["every seed's deployed model >= 37"] == "**not met** |"
+    assert marks["deployed model - old's, paired, 95% lower bound > -1.0"] == "**not met** |"
+    assert marks["`goal_speed` 2: every one of 3 seeds solves by episode 150"] == "**not met** |"
