@@ -3,7 +3,8 @@ inference time for 20 arms under onnxruntime against the torch actor's, side by 
 
     python benchmarks/bench_export.py              # as recorded in docs/benchmarks
 
-The learner has the paper's networks ([400, 300]). Inference is one decision's worth of
+The learner has the default networks ([128, 128] since 2026-12-22; the recorded figures are of
+the paper's [400, 300], the default then). Inference is one decision's worth of
 observations ``[20, 33]`` (raw, the scaling inside both), in interleaved blocks so that drift
 on a shared machine cancels; both on one thread (onnxruntime's ``OnnxPolicy`` uses one).
 """

@@ -600,7 +600,7 @@ def findings_table() -> str:
 # -- issue 48: the networks' size and n-step targets ------------------------------------------
 
 SIZE_NSTEP = STUDY / "size-nstep"
-TODAY = "4x1-b256-h400x300-n1"  # the default the study weighs the others against
+TODAY = "4x1-b256-h400x300-n1"  # the default until 2026-12-22, the study weighed the rest against
 
 
 def size_nstep_table(folder: Path = SIZE_NSTEP) -> str:
@@ -648,7 +648,7 @@ def size_nstep_against(base: str = TODAY) -> str:
     )
 
 
-CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist
+CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default since 2026-12-22
 
 
 def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:

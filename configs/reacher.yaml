@@ -33,8 +33,8 @@ env:
 
 ddpg:
   algorithm: ddpg        # ddpg | td3
-  actor_hidden: [400, 300]   # the paper's table from here to ou_sigma, but for the batch
-  critic_hidden: [400, 300]
+  actor_hidden: [128, 128]   # the paper's [400, 300], made smaller by the size and n-step
+  critic_hidden: [128, 128]  # study (docs/benchmarks); its table from here to ou_sigma, but for the batch
   actor_lr: 0.001
   critic_lr: 0.001
   gamma: 0.99
@@ -45,7 +45,7 @@ ddpg:
   learning_starts: 20000 # transitions before the first update; until then random actions
   update_every: 4        # decisions between update rounds ...
   gradient_steps: 1      # ... and gradient steps per round: 1 per 4 decisions (80 transitions)
-  n_step: 1              # decisions each target looks ahead, per arm, within an episode
+  n_step: 3              # decisions each target looks ahead, per arm, within an episode (the paper's 1)
   ou_theta: 0.15
   ou_sigma: 0.2          # in the first episode, then times ou_sigma_decay per episode,
   ou_sigma_decay: 0.98   # down to ou_sigma_min (training scores carry the noise)

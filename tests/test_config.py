@@ -22,18 +22,20 @@ def test_configs_reacher_yaml_holds_exactly_the_defaults():
     assert load_config(ROOT / "configs" / "reacher.yaml") == Config()
 
 
-def test_defaults_are_the_papers_table_and_the_studys_update_budget():
+def test_defaults_are_the_papers_table_but_where_the_studies_chose():
     d = Config().ddpg
-    assert (d.actor_lr, d.critic_lr, d.buffer_size) == (1e-3, 1e-3, 1_000_000)
-    # the paper's batch is 128; the update-budget study (docs/benchmarks) chose 256 every 4
-    assert (d.batch_size, d.update_every, d.gradient_steps) == (256, 4, 1)
-    assert (d.tau, d.gamma, d.actor_hidden, d.critic_hidden, d.ou_sigma) == (
+    assert (d.actor_lr, d.critic_lr, d.buffer_size, d.tau, d.gamma, d.ou_sigma) == (
+        1e-3,
+        1e-3,
+        1_000_000,
         0.005,
         0.99,
-        [400, 300],
-        [400, 300],
         0.2,
     )
+    # the paper's batch is 128; the update-budget study (docs/benchmarks) chose 256 every 4
+    assert (d.batch_size, d.update_every, d.gradient_steps) == (256, 4, 1)
+    # the paper's [400, 300] and one-step targets; the size and n-step study chose these
+    assert (d.actor_hidden, d.critic_hidden, d.n_step) == ([128, 128], [128, 128], 3)
 
 
 def test_unknown_key_names_key_and_section():

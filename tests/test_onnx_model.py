@@ -51,7 +51,7 @@ def standin_observations(n, seed=0):
     return np.concatenate(rows)[:n]
 
 
-# the hidden sizes issue 48's study weighs ([400, 300] today's default): each model passes the
+# the hidden sizes issue 48's study weighed ([128, 128] the default it chose): each model passes the
 # same ML-Agents layout checks
 @pytest.fixture(scope="module", params=[(64, 32), (128, 128), (256, 128), (400, 300)],
                 ids=lambda sizes: "x".join(map(str, sizes)))  # fmt: skip
@@ -262,7 +262,7 @@ def test_reacher_export_writes_the_run_or_checkpoint_model(run_dir, tmp_path):
 
 @pytest.fixture(scope="module")
 def skilled_checkpoint(tmp_path_factory):
-    """A real run's checkpoint (20 arms, the paper's networks) whose actor was cloned from the
+    """A real run's checkpoint (20 arms, the default networks) whose actor was cloned from the
     scripted controller: reacher-eval of a policy that reaches the goals."""
     results = tmp_path_factory.mktemp("skilled")
     result = run("reacher-train", "--results-dir", results, "--run-id", "s", "--episodes", "1",

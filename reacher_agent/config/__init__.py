@@ -42,14 +42,15 @@ class ConfigError(ValueError):
 
 
 class DDPGConfig(Section):
-    """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but for
-    the update budget, chosen by measurement (docs/benchmarks): batch 256 every 4 decisions."""
+    """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but where
+    a study chose otherwise (docs/benchmarks): batch 256 every 4 decisions (the update budget),
+    hidden layers [128, 128] and 3-step targets (the size and n-step study)."""
 
     algorithm: Literal["ddpg", "td3"] = "ddpg"  # DDPG, or TD3 (twin critics, smoothing, delays)
     # the actor's hidden layers
-    actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [400, 300], min_length=1)
+    actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
     # the critics' hidden layers
-    critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [400, 300], min_length=1)
+    critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
     actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
     critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
     gamma: UnitInterval = 0.99  # the discount
@@ -64,7 +65,7 @@ class DDPGConfig(Section):
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
     # per arm, never across an episode's end (1: one-step targets, the papers')
-    n_step: PositiveInt = 1
+    n_step: PositiveInt = 3
     ou_theta: NonNegativeFloat = 0.15  # Ornstein-Uhlenbeck noise: its pull back to 0
     # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
     # each episode down to ou_sigma_min: training scores carry the noise, and with a constant
