@@ -700,6 +700,22 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
     return "\n".join(lines)
 
 
+def default_wall_clock(chosen: str = CHOSEN) -> str:
+    """The default's quiet wall clock to solve, as the README and the guides give it."""
+    runs = []
+    for folder in sorted(SIZE_NSTEP_QUIET.glob(f"{chosen}_seed-*")):
+        records = read_records(folder / "metrics.jsonl")
+        host = next(r for r in records if r["event"] == "host")
+        solved = next(r for r in records if r["event"] == "solved")
+        runs.append((solved["wall_time"] / 60, solved["episode"], host_name(host)))
+    minutes, episodes, hosts = zip(*runs, strict=True)
+    return (
+        f"a median of {statistics.median(minutes):.1f} minutes over {len(runs)} seeds (at most "
+        f"{max(minutes):.1f}; solved at episodes {min(episodes)}-{max(episodes)}), measured "
+        f"alone on 2 cores of {' and '.join(sorted(set(hosts)))}"
+    )
+
+
 SIZE_NSTEP_QUIET = STUDY / "size-nstep-quiet"
 
 

@@ -43,12 +43,13 @@ def test_the_readme_and_every_page_are_short():
 
 
 def test_every_generated_block_is_what_its_source_gives_today(monkeypatch):
-    # the configuration reference from the models, the tables from the committed records
+    # the configuration reference from the models, the tables and the README's time from the
+    # committed records
     from cogapp import Cog
 
     monkeypatch.chdir(ROOT)  # the blocks read the records by paths from the repository root
-    pages = [p for p in DOCS.rglob("*.md") if "[[[cog" in p.read_text()]
-    assert DOCS / "reference" / "configuration.md" in pages
+    pages = [p for p in [ROOT / "README.md", *DOCS.rglob("*.md")] if "[[[cog" in p.read_text()]
+    assert {DOCS / "reference" / "configuration.md", ROOT / "README.md"} <= set(pages)
     stale = []
     for page in pages:
         cog = Cog()
