@@ -726,12 +726,23 @@ def size_nstep_quiet() -> str:
     lines = ["| setting | seed | host | torch threads | solved episode | wall clock to solve | "
              "final round | same curve as the trial |", "|---" * 8 + "|"]  # fmt: skip
     by_setting: dict[str, list[tuple[int, float]]] = {}
+    round_times: dict[str, list[float]] = {}
+    final_times: dict[str, list[float]] = {}
+    shares: dict[str, list[float]] = {}
     for folder in sorted(SIZE_NSTEP_QUIET.glob("*_seed-*")):
         setting, seed = folder.name.rsplit("_seed-", 1)
         records = read_records(folder / "metrics.jsonl")
         host = next(r for r in records if r["event"] == "host")
         solved = next(r for r in records if r["event"] == "solved")
         by_setting.setdefault(setting, []).append((solved["episode"], solved["wall_time"] / 60))
+        rounds = [r["eval_time"] for r in records if r["event"] == "profiling"]
+        round_times.setdefault(setting, []).extend(rounds)
+        final_times.setdefault(setting, []).append(
+            final_time := next(r["eval_time"] for r in records if r["event"] == "final")
+        )
+        shares.setdefault(setting, []).append(
+            (sum(rounds) + final_time) / (solved["wall_time"] + final_time)
+        )
         final = next(r for r in records if r["event"] == "final")
         scores = [r["scores"] for r in records if r["event"] == "episode"]
         trial = SIZE_NSTEP / folder.name / "metrics.jsonl"
@@ -753,7 +764,17 @@ def size_nstep_quiet() -> str:
         f"{statistics.median(m for _, m in runs):.2f} min (at most {max(m for _, m in runs):.2f})"
         for setting, runs in by_setting.items()
     ]
-    return "\n".join(lines) + "\n\n" + "\n".join(medians)
+
+    def span(values: Sequence[float], scale: float = 1.0) -> str:
+        return f"{scale * min(values):.1f}-{scale * max(values):.1f}" if values else "-"
+
+    costs = [
+        f"{setting}: a profiling round took {span(round_times[setting])} s "
+        f"({len(round_times[setting])} rounds), the final round {span(final_times[setting])} s; "
+        f"together {span(shares[setting], 100)}% of a run until solved"
+        for setting in by_setting
+    ]
+    return "\n".join(lines) + "\n\n" + "\n".join(medians) + "\n\n" + "\n".join(costs)
 
 
 # -- issue 21: what pipelining learns ----------------------------------------------------------

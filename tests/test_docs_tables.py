@@ -82,6 +82,7 @@ def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypa
         }
         episodes = [{"event": "episode", "scores": s, "torch_threads": 2} for s in scores]
         ends = [
+            {"event": "profiling", "eval_time": 2.5},
             {"event": "solved", "episode": 2, "wall_time": 150.0},
             {"event": "final", "eval_time": 1.25, "winner": "accepted", "score": 39.0},
         ]
@@ -102,9 +103,14 @@ def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypa
                        "| 2 | 2.50 min | 1.2 s, deployed accepted (39.00) | yes |")  # fmt: skip
     assert rows[1].endswith("| no |")
     assert rows[2].endswith("| (no trial) |")
-    assert text.splitlines()[-1] == (
+    assert text.splitlines()[-3] == (
         "4x1-h128-n3: over 3 seeds, the median solved episode 2, the median wall clock to solve "
         "2.50 min (at most 2.50)"
+    )
+    # the round and the final round against the clock until solved plus the final round
+    assert text.splitlines()[-1] == (
+        "4x1-h128-n3: a profiling round took 2.5-2.5 s (3 rounds), the final round 1.2-1.2 s; "
+        "together 2.5-2.5% of a run until solved"
     )
 
 
