@@ -4,8 +4,9 @@
     python benchmarks/bench_contention.py --rounds 1       # quicker
     python benchmarks/bench_contention.py --baseline-python /path/to/old/.venv/bin/python
 
-Each run is ``reacher-train`` for 2 episodes (the random warm-up, then one learning episode
-of 1000 updates) with the defaults; the figure is the learning episode's ``time.learn``.
+Each run is ``reacher-train`` for 2 episodes (the random warm-up, then one learning episode)
+with the defaults (250 updates an episode since issue 36, 1000 before); the figure is the
+learning episode's ``time.learn``.
 Conditions, interleaved round by round so that drift on a shared machine cancels:
 
 - ``adaptive``: the default, ``train.torch_threads: 0`` (one thread per free core);
@@ -87,7 +88,7 @@ def main() -> None:
                     run(two, tmp, [f"{mode}-a", f"{mode}-b"], busy=False)
                 )
     median = {key: statistics.median(values) for key, values in times.items()}
-    print(f"learning time of a 1000-update episode, {cores} cores, median of {args.rounds} rounds:")
+    print(f"learning time of an episode, {cores} cores, median of {args.rounds} rounds:")
     for key, value in median.items():
         print(f"  {key:40s} {value:6.2f} s   (all: {', '.join(f'{v:.2f}' for v in times[key])})")
     reference = "baseline alone" if "baseline alone" in median else "fixed alone"
