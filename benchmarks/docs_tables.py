@@ -622,10 +622,10 @@ def size_nstep_table(folder: Path = SIZE_NSTEP) -> str:
 
 
 def size_nstep_against(base: str = TODAY) -> str:
-    """Each setting minus today's default, paired by seed, where both ran."""
+    """Each setting minus the default it was weighed against, paired by seed, where both ran."""
     rows = trial_rows(SIZE_NSTEP)
     if not any(r["setting"] == base for r in rows):
-        return f"(no trial of {base}, today's default, finished yet: nothing to pair with)"
+        return f"(no trial of {base} finished yet: nothing to pair with)"
     by = {(r["setting"], r["seed"]): r for r in rows}
     lines = [f"| setting | seeds paired with {base} | solved episode | first deterministic "
              ">= 30 | final policy |", "|---|---|---|---|---|"]  # fmt: skip
