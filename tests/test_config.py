@@ -12,6 +12,7 @@ from reacher_agent.config import (
     apply_overrides,
     build_config,
     load_config,
+    saved_config,
     write_config,
 )
 
@@ -196,3 +197,15 @@ def test_the_papers_preset_is_its_table_exactly():
     # everything else is the default
     rest = {k: v for k, v in paper.to_dict().items() if k not in ("ddpg", "profiling")}
     assert rest == {k: v for k, v in Config().to_dict().items() if k not in ("ddpg", "profiling")}
+
+
+def test_a_saved_config_from_before_a_key_keeps_the_value_its_run_computed_with():
+    # ddpg.n_step came with 1 and became 3 by default: a run saved before it resumes on 1
+    old = Config().to_dict()
+    del old["ddpg"]["n_step"]
+    assert build_config(saved_config(old)).ddpg.n_step == 1
+    assert build_config(old).ddpg.n_step == 3  # a config file a user writes takes the default
+    newer = Config().to_dict()
+    newer["ddpg"]["n_step"] = 5
+    assert saved_config(newer) == newer
+    assert "n_step" not in old["ddpg"]  # the data read is left as it was

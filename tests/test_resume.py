@@ -223,6 +223,9 @@ def test_a_run_checkpointed_by_an_earlier_version_resumes(tmp_path):
     assert [r["episode"] for r in records(tmp_path / "v1")] == [1, 2, 3]
     assert [r["round"] for r in records(tmp_path / "v1", "profiling")] == [1, 2, 3]
     assert "score_trailing_mean" in records(tmp_path / "v1")[0]  # old names read as today's
+    # its config.yaml predates ddpg.n_step: it resumes on the one-step targets it computed with
+    assert "n_step" not in (DATA / "v1-run" / "config.yaml").read_text()
+    assert "n_step: 1" in (tmp_path / "v1" / "config.yaml").read_text()
 
 
 def test_a_run_folder_is_held_by_one_process_for_its_whole_life(tmp_path):

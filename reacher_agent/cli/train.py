@@ -19,7 +19,14 @@ from reacher_agent.cli import (
     set_up_process,
     set_up_torch_for_training,
 )
-from reacher_agent.config import Config, ConfigError, apply_overrides, build_config, read_yaml
+from reacher_agent.config import (
+    Config,
+    ConfigError,
+    apply_overrides,
+    build_config,
+    read_yaml,
+    saved_config,
+)
 
 
 def _resume_mode(value: str) -> str:
@@ -130,7 +137,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
         if run.config.exists() and (continues or args.config is None):
             saved = run.config
     if saved is not None:
-        base = read_yaml(saved)
+        base = saved_config(read_yaml(saved))
         if args.config is not None:
             print(f"note: --resume uses {saved}; --config {args.config} is ignored",
                   file=sys.stderr)  # fmt: skip

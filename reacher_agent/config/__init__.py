@@ -341,6 +341,23 @@ def read_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
+# Values a run's saved config.yaml lacks because it was written before the key existed, and
+# the value those runs computed with: a resumed run keeps its arithmetic though the default
+# changed since (ddpg.n_step came on 2026-12-21 with 1; the default is 3 since 2026-12-22).
+BEFORE_THE_KEY = {("ddpg", "n_step"): 1}
+
+
+def saved_config(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's saved configuration as that run computed it: keys that came after it was written
+    take the value runs had before them, not today's default."""
+    out = {section: dict(values) if isinstance(values, Mapping) else values
+           for section, values in data.items()}  # fmt: skip
+    for (section, key), value in BEFORE_THE_KEY.items():
+        if isinstance(out.get(section, {}), dict):
+            out.setdefault(section, {}).setdefault(key, value)
+    return out
+
+
 def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """Apply ``section.key=value`` strings; values are read as YAML (``1e-3``, ``[1]``)."""
     merged: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
