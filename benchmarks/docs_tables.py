@@ -582,13 +582,14 @@ def findings_table() -> str:
         ),
         (
             "The update budget (issue 36)",
-            f"4x1-b256 (the default since 2026-12-18) against 1x1 on seeds "
+            f"4x1-b256 (the default's schedule since 2026-12-18) against 1x1 on seeds "
             f"{', '.join(map(str, seeds))}: solved {interval(solved_p)}, "
             f"{verdict(solved_p, 'later', 'earlier')} ({b256[0]}-{b256[-1]} against "
             f"{one[0]}-{one[-1]}), final policy {interval(final_p)}, {verdict(final_p)}; at "
             f"`goal_speed` 2 the default solved at {seeds_list(g2)} ({len(g2)} seeds)",
             "update-budget.md",
         ),
+        size_nstep_finding(),
     ]
     lines = ["| question | answer | where |", "|---|---|---|"]
     for question, answer, page in table:
@@ -651,18 +652,25 @@ def size_nstep_against(base: str = TODAY) -> str:
 CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default since 2026-12-22
 
 
+def chosen_against(chosen: str = CHOSEN, base: str = TODAY) -> tuple[list, list, dict, dict]:
+    """The chosen setting's trials, those of its seeds that ``base`` ran too, and the paired
+    differences on them: the deployed model's, the solved episode's."""
+    rows = trial_rows(SIZE_NSTEP)
+    mine = sorted((r for r in rows if r["setting"] == chosen), key=lambda r: r["seed"])
+    theirs = {r["seed"]: r for r in rows if r["setting"] == base}
+    shared = [r for r in mine if r["seed"] in theirs]
+    p = paired([r["final_eval"] - theirs[r["seed"]]["final_eval"] for r in shared])
+    q = paired([r["solved_episode"] - theirs[r["seed"]]["solved_episode"] for r in shared])
+    return mine, shared, p, q
+
+
 def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
     """The issue's floors, each checked on the committed records of the chosen setting: its
     median solved episode, every seed's deployed model, its deployed model against the previous
     default's on their shared seeds (the 95% lower bound above -1.0), ``goal_speed`` 2."""
-    rows = trial_rows(SIZE_NSTEP)
-    mine = sorted((r for r in rows if r["setting"] == chosen), key=lambda r: r["seed"])
-    theirs = {r["seed"]: r for r in rows if r["setting"] == base}
+    mine, shared, p, q = chosen_against(chosen, base)
     solved = [r["solved_episode"] for r in mine]
     finals = [r["final_eval"] for r in mine]
-    shared = [r for r in mine if r["seed"] in theirs]
-    p = paired([r["final_eval"] - theirs[r["seed"]]["final_eval"] for r in shared])
-    q = paired([r["solved_episode"] - theirs[r["seed"]]["solved_episode"] for r in shared])
     low = p["ci_t"][0] if p["ci_t"] else None
     solves = [
         next(r for r in read_records(f / "metrics.jsonl") if r["event"] == "solved")
@@ -713,6 +721,21 @@ def default_wall_clock(chosen: str = CHOSEN) -> str:
         f"a median of {statistics.median(minutes):.1f} minutes over {len(runs)} seeds (at most "
         f"{max(minutes):.1f}; solved at episodes {min(episodes)}-{max(episodes)}), measured "
         f"alone on 2 cores of {' and '.join(sorted(set(hosts)))}"
+    )
+
+
+def size_nstep_finding() -> tuple[str, str, str]:
+    """The index's row of the size and n-step study."""
+    _, shared, p, q = chosen_against()
+    goal2 = [r["solved_episode"] for r in trial_rows(STUDY / "size-nstep-goal2")
+             if r["setting"] == CHOSEN]  # fmt: skip
+    return (
+        "The networks' size and n-step targets (issue 48)",
+        f"{CHOSEN} (the default since 2026-12-22) against {TODAY} on seeds "
+        f"{', '.join(str(r['seed']) for r in shared)}: solved {interval(q)}, "
+        f"{verdict(q, 'later', 'earlier')}; deployed model {interval(p)}, {verdict(p)}; at "
+        f"`goal_speed` 2 it solved at {seeds_list(goal2)} ({len(goal2)} seeds)",
+        "size-nstep.md",
     )
 
 
