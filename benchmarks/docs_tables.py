@@ -601,6 +601,7 @@ def findings_table() -> str:
 # -- issue 48: the networks' size and n-step targets ------------------------------------------
 
 SIZE_NSTEP = STUDY / "size-nstep"
+SIZE_NSTEP_QUIET = STUDY / "size-nstep-quiet"  # bench_train.py's runs, one at a time
 TODAY = "4x1-b256-h400x300-n1"  # the default until 2026-12-22, the study weighed the rest against
 
 
@@ -652,6 +653,28 @@ def size_nstep_against(base: str = TODAY) -> str:
 CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default since 2026-12-22
 
 
+def quiet_runs(setting: str = "*") -> list[dict[str, Any]]:
+    """The quiet runs of a setting (every setting's by default), each with its records and its
+    host, solved and final records."""
+    runs = []
+    for folder in sorted(SIZE_NSTEP_QUIET.glob(f"{setting}_seed-*")):
+        records = read_records(folder / "metrics.jsonl")
+        first = {}
+        for r in records:
+            first.setdefault(r["event"], r)
+        name, seed = folder.name.rsplit("_seed-", 1)
+        ends = {event: first[event] for event in ("host", "solved", "final")}
+        runs.append({"name": folder.name, "setting": name, "seed": seed, "records": records,
+                     **ends})  # fmt: skip
+    return runs
+
+
+def goal_speed_2_solved(setting: str = CHOSEN) -> list[int | None]:
+    """The solved episodes of a setting's ``goal_speed`` 2 trials."""
+    return [r["solved_episode"] for r in trial_rows(STUDY / "size-nstep-goal2")
+            if r["setting"] == setting]  # fmt: skip
+
+
 def chosen_against(chosen: str = CHOSEN, base: str = TODAY) -> tuple[list, list, dict, dict]:
     """The chosen setting's trials, those of its seeds that ``base`` ran too, and the paired
     differences on them: the deployed model's, the solved episode's."""
@@ -672,16 +695,11 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
     solved = [r["solved_episode"] for r in mine]
     finals = [r["final_eval"] for r in mine]
     low = p["ci_t"][0] if p["ci_t"] else None
-    solves = [
-        next(r for r in read_records(f / "metrics.jsonl") if r["event"] == "solved")
-        for f in sorted(SIZE_NSTEP_QUIET.glob(f"{chosen}_seed-*"))
-    ]
-    quiet = [r["wall_time"] / 60 for r in solves]
+    quiet = [run["solved"]["wall_time"] / 60 for run in quiet_runs(chosen)]
     quiet_median = statistics.median(quiet) if quiet else float("nan")
     quiet_text = (f"{quiet_median:.2f} min over {len(quiet)} seeds (at most {max(quiet):.2f})"
                   if quiet else "no quiet run yet")  # fmt: skip
-    goal2 = trial_rows(STUDY / "size-nstep-goal2")
-    goal2_solved = [r["solved_episode"] for r in goal2 if r["setting"] == chosen]
+    goal2_solved = goal_speed_2_solved(chosen)
 
     def mark(enough: bool, ok: bool) -> str:
         return "(still to run)" if not enough else "holds" if ok else "**not met**"
@@ -710,12 +728,8 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
 
 def default_wall_clock(chosen: str = CHOSEN) -> str:
     """The default's quiet wall clock to solve, as the README and the guides give it."""
-    runs = []
-    for folder in sorted(SIZE_NSTEP_QUIET.glob(f"{chosen}_seed-*")):
-        records = read_records(folder / "metrics.jsonl")
-        host = next(r for r in records if r["event"] == "host")
-        solved = next(r for r in records if r["event"] == "solved")
-        runs.append((solved["wall_time"] / 60, solved["episode"], host_name(host)))
+    runs = [(run["solved"]["wall_time"] / 60, run["solved"]["episode"], host_name(run["host"]))
+            for run in quiet_runs(chosen)]  # fmt: skip
     minutes, episodes, hosts = zip(*runs, strict=True)
     return (
         f"a median of {statistics.median(minutes):.1f} minutes over {len(runs)} seeds (at most "
@@ -727,8 +741,7 @@ def default_wall_clock(chosen: str = CHOSEN) -> str:
 def size_nstep_finding() -> tuple[str, str, str]:
     """The index's row of the size and n-step study."""
     _, shared, p, q = chosen_against()
-    goal2 = [r["solved_episode"] for r in trial_rows(STUDY / "size-nstep-goal2")
-             if r["setting"] == CHOSEN]  # fmt: skip
+    goal2 = goal_speed_2_solved()
     return (
         "The networks' size and n-step targets (issue 48)",
         f"{CHOSEN} (the default since 2026-12-22) against {TODAY} on seeds "
@@ -737,9 +750,6 @@ def size_nstep_finding() -> tuple[str, str, str]:
         f"`goal_speed` 2 it solved at {seeds_list(goal2)} ({len(goal2)} seeds)",
         "size-nstep.md",
     )
-
-
-SIZE_NSTEP_QUIET = STUDY / "size-nstep-quiet"
 
 
 def size_nstep_quiet() -> str:
@@ -752,23 +762,18 @@ def size_nstep_quiet() -> str:
     round_times: dict[str, list[float]] = {}
     final_times: dict[str, list[float]] = {}
     shares: dict[str, list[float]] = {}
-    for folder in sorted(SIZE_NSTEP_QUIET.glob("*_seed-*")):
-        setting, seed = folder.name.rsplit("_seed-", 1)
-        records = read_records(folder / "metrics.jsonl")
-        host = next(r for r in records if r["event"] == "host")
-        solved = next(r for r in records if r["event"] == "solved")
+    for run in quiet_runs():
+        setting, seed, records = run["setting"], run["seed"], run["records"]
+        host, solved, final = run["host"], run["solved"], run["final"]
         by_setting.setdefault(setting, []).append((solved["episode"], solved["wall_time"] / 60))
         rounds = [r["eval_time"] for r in records if r["event"] == "profiling"]
         round_times.setdefault(setting, []).extend(rounds)
-        final_times.setdefault(setting, []).append(
-            final_time := next(r["eval_time"] for r in records if r["event"] == "final")
-        )
+        final_times.setdefault(setting, []).append(final["eval_time"])
         shares.setdefault(setting, []).append(
-            (sum(rounds) + final_time) / (solved["wall_time"] + final_time)
+            (sum(rounds) + final["eval_time"]) / (solved["wall_time"] + final["eval_time"])
         )
-        final = next(r for r in records if r["event"] == "final")
         scores = [r["scores"] for r in records if r["event"] == "episode"]
-        trial = SIZE_NSTEP / folder.name / "metrics.jsonl"
+        trial = SIZE_NSTEP / run["name"] / "metrics.jsonl"
         if trial.exists():
             theirs = [r["scores"] for r in read_records(trial) if r["event"] == "episode"]
             same = "yes" if theirs[: len(scores)] == scores else "no"
