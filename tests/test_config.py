@@ -12,6 +12,7 @@ from reacher_agent.config import (
     apply_overrides,
     build_config,
     load_config,
+    read_run_config,
     saved_config,
     write_config,
 )
@@ -209,3 +210,7 @@ def test_a_saved_config_from_before_a_key_keeps_the_value_its_run_computed_with(
     newer["ddpg"]["n_step"] = 5
     assert saved_config(newer) == newer
     assert "n_step" not in old["ddpg"]  # the data read is left as it was
+    # every command that reads a run's config.yaml reads it so (train, export, select, eval's
+    # report, the sweep summaries): the v1 run folder's, from before n_step
+    v1 = ROOT / "tests" / "data" / "v1-run" / "config.yaml"
+    assert build_config(read_run_config(v1)).ddpg.n_step == 1

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from reacher_agent.cli import EXIT_OK, report, run_entry, set_up_process
-from reacher_agent.config import build_config, read_yaml
+from reacher_agent.config import build_config, read_run_config
 
 
 def export_parser() -> argparse.ArgumentParser:
@@ -41,7 +41,7 @@ def export_main(argv: Sequence[str] | None = None) -> int:
 
     try:
         checkpoint, run = find_checkpoint(args.target)
-        config = build_config(read_yaml(run.config))
+        config = build_config(read_run_config(run.config))
         folder = None if (args.target / STATE_FILE).exists() else run.root
         written = export_checkpoint(config, checkpoint, args.output, folder)
         info = check_model(written)

@@ -19,7 +19,7 @@ from reacher_agent.cli import (
     run_entry,
     set_up_process,
 )
-from reacher_agent.config import ConfigError, apply_overrides, build_config, read_yaml
+from reacher_agent.config import ConfigError, apply_overrides, build_config, read_run_config
 
 
 def select_parser() -> argparse.ArgumentParser:
@@ -80,7 +80,7 @@ def select_main(argv: Sequence[str] | None = None) -> int:
                 "Reacher.onnx when it ends: select after that, or score with --dry-run"
             )
         config = build_config(
-            apply_overrides(read_yaml(run.config), [*env_set, *env_overrides(args)])
+            apply_overrides(read_run_config(run.config), [*env_set, *env_overrides(args)])
         )
         saved = selection.saved_models(run, args.every)
         if not saved:

@@ -24,8 +24,8 @@ from reacher_agent.config import (
     ConfigError,
     apply_overrides,
     build_config,
+    read_run_config,
     read_yaml,
-    saved_config,
 )
 
 
@@ -137,7 +137,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
         if run.config.exists() and (continues or args.config is None):
             saved = run.config
     if saved is not None:
-        base = saved_config(read_yaml(saved))
+        base = read_run_config(saved)
         if args.config is not None:
             print(f"note: --resume uses {saved}; --config {args.config} is ignored",
                   file=sys.stderr)  # fmt: skip

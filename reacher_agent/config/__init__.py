@@ -342,7 +342,8 @@ def read_yaml(path: Path) -> dict[str, Any]:
 
 
 # Values a run's saved config.yaml lacks because it was written before the key existed, and
-# the value those runs computed with: a resumed run keeps its arithmetic though the default
+# the value those runs computed with: a resumed run keeps its arithmetic, and the commands that
+# read a run (export, select, eval's report, sweep summaries) see what it ran, though the default
 # changed since (ddpg.n_step came on 2026-12-21 with 1; the default is 3 since 2026-12-22).
 BEFORE_THE_KEY = {("ddpg", "n_step"): 1}
 
@@ -356,6 +357,12 @@ def saved_config(data: Mapping[str, Any]) -> dict[str, Any]:
         if isinstance(out.get(section, {}), dict):
             out.setdefault(section, {}).setdefault(key, value)
     return out
+
+
+def read_run_config(path: Path) -> dict[str, Any]:
+    """A run's ``config.yaml`` (what every command that reads a run's configuration reads), as
+    that run computed: :func:`saved_config` of the file."""
+    return saved_config(read_yaml(path))
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:

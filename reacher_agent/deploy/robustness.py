@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from reacher_agent.config import Config, apply_overrides, build_config, read_yaml
+from reacher_agent.config import Config, apply_overrides, build_config, read_run_config
 from reacher_agent.deploy.policies import evaluate_checkpoint, evaluate_model
 from reacher_agent.training.checkpoint import find_checkpoint
 from reacher_agent.training.folder import NoSuchTarget, RunPaths
@@ -39,14 +39,14 @@ def score(
         if not target.is_file():
             raise NoSuchTarget(f"{target} does not exist")
         run = RunPaths.holding(target)
-        base = read_yaml(run.config) if run is not None else {}
+        base = read_run_config(run.config) if run is not None else {}
         what = f"model {target}"
 
         def scores_at(config: Config) -> np.ndarray:
             return evaluate_model(config, target, episodes, seed)
     else:
         checkpoint, run = find_checkpoint(target)
-        base = read_yaml(run.config)
+        base = read_run_config(run.config)
         what = f"checkpoint {checkpoint}"
 
         def scores_at(config: Config) -> np.ndarray:

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from reacher_agent.config import Config, build_config, read_yaml
+from reacher_agent.config import Config, build_config, read_run_config
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.sweeps.curves import (
     after_reaching,
@@ -113,7 +113,7 @@ def load_run(run_dir: Path, episodes: int | None = None) -> RunRecord:
         train_time=float(sum(r["episode_time"] for r in eps)),
         eval_time=float(sum(r["eval_time"] for r in rounds)),
         rounds=rounds,
-        config=build_config(read_yaml(run.config)),
+        config=build_config(read_run_config(run.config)),
         point=info.get("point", {}),
         final_eval=info.get("final_eval"),
         paths=frozenset(paths_key(r) for r in records if r["event"] == "host"),
