@@ -104,13 +104,16 @@ def main() -> None:
     cfg = DDPGConfig(algorithm=args.algorithm, **sizes)
     learner = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     rng = np.random.default_rng(0)
-    replay = ReplayBuffer(200_000, OBS_DIM, ACT_DIM)
-    for _ in range(10):  # 200 000 transitions of plausible magnitudes
-        n = 20_000
-        obs = (rng.standard_normal((n, OBS_DIM)) * OBS_SCALE).astype(np.float32)
-        replay.add(obs, rng.uniform(-1, 1, (n, ACT_DIM)).astype(np.float32),
-                         rng.random(n).astype(np.float32) * 0.1, obs,
-                         np.zeros(n, dtype=np.float32))  # fmt: skip
+    # 200 000 transitions of plausible magnitudes, added as 20 arms add them (n-step windows
+    # run along an arm's rows), the episodes 1000 decisions long
+    replay = ReplayBuffer(200_000, OBS_DIM, ACT_DIM, cfg.n_step, cfg.gamma)
+    arms = 20
+    for decision in range(200_000 // arms):
+        obs = (rng.standard_normal((arms, OBS_DIM)) * OBS_SCALE).astype(np.float32)
+        ended = np.full(arms, float((decision + 1) % 1000 == 0), dtype=np.float32)
+        replay.add(obs, rng.uniform(-1, 1, (arms, ACT_DIM)).astype(np.float32),
+                   rng.random(arms).astype(np.float32) * 0.1, obs,
+                   np.zeros(arms, dtype=np.float32), ended)  # fmt: skip
     batch = replay.sample(cfg.batch_size, rng)
     with_torch_optim = Learner(cfg, OBS_DIM, ACT_DIM, OBS_SCALE, torch.device("cpu"), seed=0)
     with_torch_optim.actor_optimizer = torch.optim.Adam(
