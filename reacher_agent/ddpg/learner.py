@@ -44,9 +44,9 @@ def soft_update(
     targets: Sequence[torch.Tensor], sources: Sequence[torch.Tensor], tau: float
 ) -> None:
     """``target <- tau * source + (1 - tau) * target`` for each pair of parameters."""
+    # one call for every pair (the same lerp_ per tensor, without 12 calls' overhead)
     with torch.no_grad():
-        for t, s in zip(targets, sources, strict=True):
-            t.lerp_(s, tau)
+        torch._foreach_lerp_(list(targets), list(sources), tau)
 
 
 class Learner:
