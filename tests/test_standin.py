@@ -1,5 +1,6 @@
 """The MuJoCo stand-in behaves like the Reacher build (shared/reference/unity-reacher.md, 1)."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -142,6 +143,44 @@ def test_a_higher_cap_for_current_unity_builds():
         obs = env.step(np.ones((2, 4))).obs
         fastest = max(fastest, np.linalg.norm(obs[:, 20:23], axis=1).max())
     assert 7.5 < fastest <= 50.0 + 1e-4
+
+
+class ArrayCap(StandinReacher):
+    """The speed cap as array operations on every arm (the stand-in's before it computed the
+    arms at the cap one by one): the reference the per-arm arithmetic must repeat."""
+
+    def _cap_angular_speed(self):
+        angvel, vmax_sq = self._link_angvel, self.max_angular_speed**2
+        sq = np.einsum("nki,nki->nk", angvel, angvel)
+        if sq.max() <= vmax_sq:
+            return
+        upper_sq, lower_sq = sq[:, 0], sq[:, 1]
+        upper_dot_lower = np.einsum("ni,ni->n", angvel[:, 0], angvel[:, 1])
+        upper_scale = np.sqrt(vmax_sq / np.maximum(upper_sq, vmax_sq))
+        u = upper_scale**2 * upper_sq
+        b = upper_scale * (upper_dot_lower - upper_sq)
+        e = lower_sq - 2.0 * upper_dot_lower + upper_sq
+        root = np.sqrt(np.maximum(b * b - e * (u - vmax_sq), 0.0))
+        over = u + 2.0 * b + e > vmax_sq
+        elbow_scale = np.where(over, (root - b) / np.maximum(e, 1e-300), 1.0)
+        self._qvel[:, :2] *= upper_scale[:, None]
+        self._qvel[:, 2:] *= np.clip(elbow_scale, 0.0, 1.0)[:, None]
+        mujoco.mj_fwdVelocity(self.model, self.data)
+        mujoco.mj_sensorVel(self.model, self.data)
+
+
+@pytest.mark.parametrize("scale", [0.1, 0.3, 1.0])
+def test_the_speed_cap_gives_the_array_formulas_bits(scale):
+    actions = np.clip(np.random.default_rng(4).standard_normal((300, 20, 4)) * scale, -1, 1)
+
+    def observations(env):
+        return np.array([env.reset(seed=2), *(env.step(a).obs for a in actions)])
+
+    per_arm = observations(StandinReacher(max_angular_speed=3.0))
+    array = observations(ArrayCap(max_angular_speed=3.0))
+    speeds = np.linalg.norm(per_arm[:, :, 20:23], axis=2)  # the lower links'
+    assert (speeds.max(axis=1) > 2.999).sum() > 10  # the cap bound at many decisions
+    assert per_arm.tobytes() == array.tobytes()
 
 
 def test_finite_out_of_range_actions_are_clipped_like_the_build(env):

@@ -14,6 +14,7 @@ Then the observation is read. After 1000 decisions every arm is truncated (max s
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -282,18 +283,28 @@ class StandinReacher:
         sq = np.einsum("nki,nki->nk", angvel, angvel)
         if sq.max() <= vmax_sq:
             return
-        upper_sq, lower_sq = sq[:, 0], sq[:, 1]
-        upper_dot_lower = np.einsum("ni,ni->n", angvel[:, 0], angvel[:, 1])
-        upper_scale = np.sqrt(vmax_sq / np.maximum(upper_sq, vmax_sq))
-        # With w = upper_scale * w_upper: |w + t w_elbow|^2 = u + 2 b t + e t^2, u <= vmax^2.
-        u = upper_scale**2 * upper_sq
-        b = upper_scale * (upper_dot_lower - upper_sq)
-        e = lower_sq - 2.0 * upper_dot_lower + upper_sq
-        root = np.sqrt(np.maximum(b * b - e * (u - vmax_sq), 0.0))
-        over = u + 2.0 * b + e > vmax_sq
-        elbow_scale = np.where(over, (root - b) / np.maximum(e, 1e-300), 1.0)
-        self._qvel[:, :2] *= upper_scale[:, None]
-        self._qvel[:, 2:] *= np.clip(elbow_scale, 0.0, 1.0)[:, None]
+        dots = np.einsum("ni,ni->n", angvel[:, 0], angvel[:, 1])
+        # Only the arms at the cap change: 1 to 4 of the 20 at most steps where any does. Their
+        # scales are worked out one arm at a time in Python floats, the same IEEE operations
+        # in the same order as the array formula's (the same bits: tests/test_standin.py),
+        # without 25 array operations on all 20 arms (a step 0.84x as long where the arms
+        # whirl; docs/benchmarks/standin.md). An arm below the cap by more than rounding
+        # (1e-12 of it) keeps both scales at exactly 1, so it is left out.
+        for arm in np.flatnonzero(sq.max(axis=1) > vmax_sq * (1.0 - 1e-12)).tolist():
+            upper_sq, lower_sq = sq[arm].tolist()
+            upper_dot_lower = float(dots[arm])
+            upper_scale = math.sqrt(vmax_sq / max(upper_sq, vmax_sq))
+            # With w = upper_scale * w_upper: |w + t w_elbow|^2 = u + 2 b t + e t^2, u <= vmax^2.
+            u = upper_scale * upper_scale * upper_sq
+            b = upper_scale * (upper_dot_lower - upper_sq)
+            e = lower_sq - 2.0 * upper_dot_lower + upper_sq
+            elbow_scale = 1.0
+            if u + 2.0 * b + e > vmax_sq:
+                root = math.sqrt(max(b * b - e * (u - vmax_sq), 0.0))
+                elbow_scale = min(max((root - b) / max(e, 1e-300), 0.0), 1.0)
+            shoulder_x, shoulder_z, elbow_x, elbow_z = self._qvel[arm].tolist()
+            self._qvel[arm] = (shoulder_x * upper_scale, shoulder_z * upper_scale,
+                               elbow_x * elbow_scale, elbow_z * elbow_scale)  # fmt: skip
         mujoco.mj_fwdVelocity(self.model, self.data)
         mujoco.mj_sensorVel(self.model, self.data)  # does nothing while sensors are off
 
