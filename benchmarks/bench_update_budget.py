@@ -14,7 +14,10 @@ and no sinks, ``--episodes`` learning episodes after the one-episode warm-up, in
   stepping while the learner learns).
 
 Settings and modes alternate, ``--rounds`` times, so that drift on a shared machine cancels. It
-prints the median learning episode (every episode after the warm-up) of each, in seconds. The
+prints the median learning episode (every episode after the warm-up) of each, in seconds, and
+where it goes: the medians of the episode records' ``time`` (learning: storing the transitions
+and the updates; the environment's steps; acting), which do not add up to the episode exactly
+(each is its own median, and the loop's own bookkeeping is in none of them). The
 study (``benchmarks/update_budget.py``) gives each setting's solved episode; its wall clock to
 solve is about the solved episode times this figure, plus the rounds.
 """
@@ -40,7 +43,8 @@ MODES = {
 }
 
 
-def learning_episodes(folder: Path, setting: str, mode: str, episodes: int) -> list[float]:
+def learning_episodes(folder: Path, setting: str, mode: str, episodes: int) -> list[dict]:
+    """The episode records after the warm-up of one run of ``setting`` in ``mode``."""
     sets = [*overrides(setting), *MODES[mode], "profiling.variant=vanilla",
             "tensorboard.enabled=false", "checkpoint.every_episodes=1000"]  # fmt: skip
     run_id = f"{setting}-{mode.replace(' ', '-')}"
@@ -49,7 +53,7 @@ def learning_episodes(folder: Path, setting: str, mode: str, episodes: int) -> l
            *[x for s in sets for x in ("--set", s)]]  # fmt: skip
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     records = read_records(folder / run_id / "metrics.jsonl", "episode")
-    return [r["episode_time"] for r in records[1:]]  # after the warm-up
+    return records[1:]  # after the warm-up
 
 
 def main() -> None:
@@ -60,23 +64,37 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=2, help="learning episodes of each run")
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
-    times: dict[tuple[str, str], list[float]] = {}
+    times: dict[tuple[str, str], list[dict]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(args.rounds):
             for setting in args.settings:
                 for mode in args.modes:
-                    t = learning_episodes(Path(tmp), setting, mode, args.episodes)
-                    times.setdefault((setting, mode), []).extend(t)
-                    print(f"round {round_ + 1} {setting:9s} {mode:9s} "
-                          + " ".join(f"{x:.2f}" for x in t), flush=True)  # fmt: skip
+                    records = learning_episodes(Path(tmp), setting, mode, args.episodes)
+                    times.setdefault((setting, mode), []).extend(records)
+                    episodes = " ".join(f"{r['episode_time']:.2f}" for r in records)
+                    print(f"round {round_ + 1} {setting:9s} {mode:9s} {episodes}", flush=True)
     print(f"\nmedian learning episode (s), {args.episodes} a run, {args.rounds} rounds:")
     print("| setting | " + " | ".join(args.modes) + " | best |")
     print("|---" * (len(args.modes) + 2) + "|")
     for setting in args.settings:
-        medians = {mode: statistics.median(times[setting, mode]) for mode in args.modes}
+        medians = {mode: median(times[setting, mode], "episode_time") for mode in args.modes}
         best = min(medians, key=medians.get)
         print(f"| {setting} | " + " | ".join(f"{medians[m]:.2f}" for m in args.modes)
               + f" | {best} |")  # fmt: skip
+    print("\nwhere it goes, medians (s): learning, environment, acting")
+    print("| setting | " + " | ".join(args.modes) + " |")
+    print("|---" * (len(args.modes) + 1) + "|")
+    for setting in args.settings:
+        parts = []
+        for mode in args.modes:
+            split = (median(times[setting, mode], "time", part) for part in ("learn", "env", "act"))
+            parts.append(" + ".join(f"{seconds:.2f}" for seconds in split))
+        print(f"| {setting} | " + " | ".join(parts) + " |")
+
+
+def median(records: list[dict], key: str, part: str | None = None) -> float:
+    """The median of each record's ``key`` (of ``record[key][part]`` with ``part``)."""
+    return statistics.median(r[key] if part is None else r[key][part] for r in records)
 
 
 if __name__ == "__main__":
