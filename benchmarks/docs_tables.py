@@ -623,24 +623,38 @@ def size_nstep_table(folder: Path = SIZE_NSTEP) -> str:
     return "\n".join([header, "|---" * (header.count(" | ") + 1) + "|", *map(drop, body)])
 
 
-def size_nstep_against(base: str = TODAY) -> str:
-    """Each setting minus the default it was weighed against, paired by seed, where both ran."""
+AGAINST_METRICS = {  # a trial's key: its column, and the words for a difference above and below 0
+    "solved_episode": ("solved episode", ("later", "earlier")),
+    "first_deterministic_30": ("first deterministic >= 30", ("later", "earlier")),
+    "final_eval": ("final policy", ("higher", "lower")),
+    "last_eval": ("last policy", ("higher", "lower")),
+    "worst_drop_after_solving": ("worst drop after solving", ("larger", "smaller")),
+}
+
+
+def size_nstep_against(
+    base: str = TODAY,
+    settings: Sequence[str] | None = None,
+    metrics: Sequence[str] = ("solved_episode", "first_deterministic_30", "final_eval"),
+) -> str:
+    """Each setting (of ``settings``; every other one by default) minus ``base``, paired by
+    seed where both ran, in ``metrics`` (keys of :data:`AGAINST_METRICS`)."""
     rows = trial_rows(SIZE_NSTEP)
     if not any(r["setting"] == base for r in rows):
         return f"(no trial of {base} finished yet: nothing to pair with)"
     by = {(r["setting"], r["seed"]): r for r in rows}
-    lines = [f"| setting | seeds paired with {base} | solved episode | first deterministic "
-             ">= 30 | final policy |", "|---|---|---|---|---|"]  # fmt: skip
+    lines = [f"| setting | seeds paired with {base} | "
+             + " | ".join(AGAINST_METRICS[key][0] for key in metrics) + " |",
+             "|---" * (len(metrics) + 2) + "|"]  # fmt: skip
     count = 0
-    for setting in sorted({r["setting"] for r in rows} - {base}):
+    for setting in settings or sorted({r["setting"] for r in rows} - {base}):
         seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
         if not seeds:
             continue
         cells = []
-        for key, words in (("solved_episode", ("later", "earlier")),
-                           ("first_deterministic_30", ("later", "earlier")),
-                           ("final_eval", ("higher", "lower"))):  # fmt: skip
+        for key in metrics:
             p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
+            words = AGAINST_METRICS[key][1]
             cells.append(interval(p) + ("" if p["ci_t"] is None else f", {verdict(p, *words)}"))
             count += p["ci_t"] is not None
         lines.append(f"| {setting} | {', '.join(map(str, seeds))} | " + " | ".join(cells) + " |")

@@ -145,3 +145,26 @@ def test_the_floors_are_met_only_on_enough_seeds_and_by_their_bounds(tmp_path, m
     assert marks["every seed's deployed model >= 37"] == "**not met** |"
     assert marks["deployed model - old's, paired, 95% lower bound > -1.0"] == "**not met** |"
     assert marks["`goal_speed` 2: every one of 3 seeds solves by episode 150"] == "**not met** |"
+
+
+def test_settings_are_paired_with_any_base_in_the_measures_asked(tmp_path, monkeypatch):
+    monkeypatch.setattr(docs_tables, "SIZE_NSTEP", tmp_path)
+    rows = {"a": [(100, 1.0), (110, 2.0), (120, 0.5)], "b": [(104, 1.5), (115, 2.6), (124, 1.0)],
+            "c": [(90, 0.0), (95, 0.0)]}  # fmt: skip
+    for setting, trials in rows.items():
+        for seed, (solved, drop) in enumerate(trials):
+            folder = tmp_path / f"{setting}_seed-{seed}"
+            folder.mkdir()
+            (folder / "trial.json").write_text(json.dumps(
+                {"setting": setting, "seed": seed, "solved_episode": solved,
+                 "worst_drop_after_solving": drop}))  # fmt: skip
+    measures = ["solved_episode", "worst_drop_after_solving"]
+    text = docs_tables.size_nstep_against("a", ["b"], measures)
+    header, _, row = text.splitlines()[2:]
+    assert header == "| setting | seeds paired with a | solved episode | worst drop after solving |"
+    # b - a: +4, +5, +4 episodes (later: the interval is above 0); +0.5, +0.6, +0.5 in the drop
+    assert row.startswith("| b | 0, 1, 2 | +4.33 [") and "], later |" in row
+    assert row.endswith("], larger |")
+    assert text.startswith("Paired by seed against a, mean [95% t interval]; 2 intervals")
+    every = docs_tables.size_nstep_against("a", metrics=["solved_episode"])
+    assert [r.split(" | ")[1] for r in every.splitlines()[4:]] == ["0, 1, 2", "0, 1"]  # b, c

@@ -287,8 +287,8 @@ class StandinReacher:
         # Only the arms at the cap change: 1 to 4 of the 20 at most steps where any does. Their
         # scales are worked out one arm at a time in Python floats, the same IEEE operations
         # in the same order as the array formula's (the same bits: tests/test_standin.py),
-        # without 25 array operations on all 20 arms (a step 0.84x as long where the arms
-        # whirl; docs/benchmarks/standin.md). An arm below the cap by more than rounding
+        # without 25 array operations on all 20 arms (a decision 0.91x as long under random
+        # actions; docs/benchmarks/standin.md). An arm below the cap by more than rounding
         # (1e-12 of it) keeps both scales at exactly 1, so it is left out.
         for arm in np.flatnonzero(sq.max(axis=1) > vmax_sq * (1.0 - 1e-12)).tolist():
             upper_sq, lower_sq = sq[arm].tolist()
