@@ -32,6 +32,7 @@ nav:
   - Training and the run folder: training.md
   - Stopping and resuming: resuming.md
   - Unity builds: unity.md
+  - The Udacity Reacher: udacity.md
   - The policy in Unity: policy-in-unity.md
   - Environment parameters: environment-parameters.md
   - Reward profiling: reward-profiling.md

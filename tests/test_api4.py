@@ -3,6 +3,7 @@ today's protobuf, and the exchange for real, with the stand-in build speaking 0.
 (``reacher-standin-build --protocol api4``) through the adapter and through reacher-train."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -18,6 +19,8 @@ from unity_env.spec import MAX_DECISIONS
 from unity_env.standin import StandinReacher
 from unity_env.standin_build import install
 from unity_env.unity import UnityReacher
+
+DECISIONS = MAX_DECISIONS + 1  # an ML-Agents 0.4 player's episode
 
 # -- the definitions ------------------------------------------------------------------------
 
@@ -138,15 +141,16 @@ def test_an_episode_maps_actions_and_rewards_arm_by_arm_as_the_direct_standin(
 ):
     player = build if which == "in order" else shuffling_build(tmp_path)
     env = UnityReacher(player, base_port=free_port(), seed=7)
-    direct = StandinReacher(20, gravity=float(np.float32(9.81)))  # Unity's float, as the build's
+    # Unity's float gravity, as the build's; a 0.4 episode: done in the 1001st STEP's answer
+    direct = StandinReacher(20, gravity=float(np.float32(9.81)), max_decisions=DECISIONS)
     rng = np.random.default_rng(0)
     try:
         np.testing.assert_array_equal(env.reset(), direct.reset(seed=7))
-        for t in range(MAX_DECISIONS):
+        for t in range(DECISIONS):
             actions = rng.uniform(-1, 1, (20, 4)).astype(np.float32)
             step, twin = env.step(actions), direct.step(actions)
             np.testing.assert_array_equal(step.reward, twin.reward)
-            if t < MAX_DECISIONS - 1:
+            if t < DECISIONS - 1:
                 np.testing.assert_array_equal(step.obs, twin.obs)
                 assert not step.truncated.any()
         assert step.truncated.all() and not step.terminated.any()
@@ -205,19 +209,81 @@ def test_reacher_train_trains_on_a_0_4_build_with_nothing_set(build, tmp_path):
     assert (run / "ReacherBrain.onnx").exists()  # named after the build's brain
 
 
-def test_the_first_episode_scores_arm_by_arm_the_same_through_either_protocol(
+def test_the_first_episode_scores_arm_by_arm_as_through_api_1_with_its_1001st_decision(
     build, current_build, tmp_path
 ):
     fast = ["--episodes", "1", "--rerun", "off", "--set", "profiling.final_episodes=0",
             "--set", "tensorboard.enabled=false"]  # fmt: skip
-    scores = {}
+    episodes = {}
     for name, player in (("api4", build), ("api1", current_build)):
         result = train(tmp_path, "--run-id", name, "--unity-binary", str(player),
                        "--base-port", str(free_port()), *fast)  # fmt: skip
         assert result.returncode == 0, result.stderr
-        [episode] = records(tmp_path / name, "episode")
-        scores[name] = episode["scores"]
-    assert scores["api4"] == scores["api1"] and max(scores["api1"]) > 0
+        [episodes[name]] = records(tmp_path / name, "episode")
+    assert (episodes["api4"]["decisions"], episodes["api1"]["decisions"]) == (1001, 1000)
+    # the same 1000 decisions (the same warm-up actions, the same physics), then one more
+    extra = np.subtract(episodes["api4"]["scores"], episodes["api1"]["scores"])
+    assert np.all((extra > -1e-4) & (extra < 0.04 + 1e-4)) and max(episodes["api1"]["scores"]) > 0
+
+
+def recording_build(tmp_path):
+    """A test double around the 0.4 stand-in that writes down, as JSON lines in the file named by
+    $RECORD_TO, every answer it sends: the command answered, the goal_speed its physics runs
+    under, the rewards and whether the agents were done."""
+    script = tmp_path / "Recording.x86_64"
+    script.write_text(
+        f"#!{sys.executable}\n"
+        "import json, os, sys\n"
+        "from unity_env import standin_build\n"
+        "from unity_env.api4 import messages as api4\n"
+        "from unity_env.api4.player import Api4Player as P\n"
+        "out = open(os.environ['RECORD_TO'], 'a')\n"
+        "answer = P._answer\n"
+        "def recorded(self, unity_input):\n"
+        "    message = answer(self, unity_input)\n"
+        "    infos = message.unity_output.rl_output.agentInfos['ReacherBrain'].value\n"
+        "    command = {api4.STEP: 'step', api4.RESET: 'reset'}[unity_input.rl_input.command]\n"
+        "    out.write(json.dumps({'command': command, 'goal_speed': self.env.params.goal_speed,\n"
+        "                          'rewards': [i.reward for i in infos],\n"
+        "                          'done': infos[0].done}) + '\\n')\n"
+        "    out.flush()\n"
+        "    return message\n"
+        "P._answer = recorded\n"
+        "sys.exit(standin_build.main([*sys.argv[1:], '--protocol', 'api4']))\n"
+    )
+    script.chmod(0o755)
+    return script
+
+
+def test_every_decision_plays_under_the_parameters_asked_for_and_scores_its_step_rewards(
+    tmp_path,
+):
+    player, answers = recording_build(tmp_path), tmp_path / "answers.jsonl"
+    user = tmp_path / "user"  # where the user runs the command
+    user.mkdir()
+    result = subprocess.run(
+        [str(BIN / "reacher-train"), "--results-dir", str(tmp_path / "results"), "--run-id", "g2",
+         "--unity-binary", str(player), "--base-port", str(free_port()), "--episodes", "2",
+         "--env-param", "goal_speed=2", "--rerun", "off"],
+        cwd=user, capture_output=True, text=True, timeout=600,
+        env={**os.environ, "RECORD_TO": str(answers)},
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    sent = [json.loads(line) for line in answers.read_text().splitlines()]
+    steps = [a for a in sent if a["command"] == "step"]
+    # 2 training episodes, then the final round's 2: every decision under goal_speed 2
+    assert len(steps) == 4 * DECISIONS and {a["goal_speed"] for a in steps} == {2.0}
+    assert [i for i, a in enumerate(steps) if a["done"]] == [
+        DECISIONS * k - 1 for k in (1, 2, 3, 4)
+    ]
+    for episode in records(tmp_path / "results" / "g2", "episode"):
+        k = episode["episode"] - 1
+        rewards = np.array([a["rewards"] for a in steps[k * DECISIONS : (k + 1) * DECISIONS]])
+        # the arm scores are exactly the STEP answers' rewards (no RESET answer's among them)
+        assert episode["scores"] == [round(float(s), 4) for s in rewards.sum(axis=0)]
+    assert "a second one set them before the first episode" in result.stderr
+    assert list(user.iterdir()) == []  # nothing in the user's folder
+    assert (tmp_path / "results" / "g2" / "Player-0" / "unity-environment.log").exists()
 
 
 def test_a_build_of_the_other_protocol_than_asked_for_is_named(build, tmp_path):
@@ -226,3 +292,22 @@ def test_a_build_of_the_other_protocol_than_asked_for_is_named(build, tmp_path):
     assert result.returncode == 2
     assert "speaks ML-Agents 0.4 (API-4), but env.unity.protocol is api1" in result.stderr
     assert "set it to auto (the default) or api4" in result.stderr
+
+
+def test_the_one_arm_udacity_reacher_trains_with_the_defaults(tmp_path):
+    one_arm = install(tmp_path / "one-arm", protocol="api4", num_arms=1)
+    result = train(tmp_path, "--run-id", "one", "--unity-binary", str(one_arm), "--episodes", "2",
+                   "--base-port", str(free_port()), "--rerun", "off")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert [len(e["scores"]) for e in records(tmp_path / "one", "episode")] == [1, 1]
+    assert "5 voters and 1 arm, so the voters take turns (5 of them)" in result.stderr
+    assert "75 evaluation episodes a round" in result.stderr
+
+
+def test_several_0_4_players_of_one_run_each_run_in_a_folder_of_their_own(build, tmp_path):
+    result = train(tmp_path, "--run-id", "two", "--unity-binary", str(build), "--num-envs", "2",
+                   "--episodes", "1", "--base-port", str(free_port(2)), "--rerun", "off",
+                   "--set", "profiling.final_episodes=0")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    for worker in (0, 1):
+        assert (tmp_path / "two" / f"Player-{worker}" / "unity-environment.log").exists()

@@ -10,10 +10,12 @@ from hypothesis import strategies as st
 
 from reacher_agent.consensus import (
     VARIANT_CANDIDATES,
+    EvaluationPlan,
     MixLambda,
     RewardProfiler,
     Scored,
     plan_evaluation,
+    plan_round,
     split_voters,
     vote,
 )
@@ -126,7 +128,7 @@ def test_every_voter_candidate_pair_gets_exactly_e_returns_from_its_own_arms(
         for c in range(candidates):
             slots = plan.counted[:, own] & (plan.candidate[:, own] == c)
             assert slots.sum() == per_pair
-        assert np.all(plan.voter_of_arm[own] == v)
+        assert np.all(plan.voter[:, own] == v)
     # candidates run at once: an episode mixes them across the arms
     if arms >= candidates * voters:
         assert all(len(set(row)) == candidates for row in plan.candidate.tolist())
@@ -135,6 +137,33 @@ def test_every_voter_candidate_pair_gets_exactly_e_returns_from_its_own_arms(
 def test_a_round_with_20_arms_costs_4_episodes_not_15():
     plan = plan_evaluation(split_voters(20, 5), 3, 5)
     assert plan.episodes == 4 < 3 * 5
+
+
+def test_with_an_arm_per_voter_a_round_is_the_voters_split_of_the_arms():
+    for arms, voters in ((20, 5), (5, 5), (7, 3)):
+        planned = plan_round(arms, voters, 3, 5)
+        split = plan_evaluation(split_voters(arms, voters), 3, 5)
+        for field in EvaluationPlan._fields:
+            np.testing.assert_array_equal(getattr(planned, field), getattr(split, field))
+        assert planned.turns == 1
+
+
+@pytest.mark.parametrize(
+    ("arms", "voters", "episodes", "turns"),
+    [(1, 5, 75, 5), (4, 5, 15 + 4, 2), (2, 5, 15 + 15 + 8, 3), (3, 4, 15 + 5, 2)],
+)
+def test_with_fewer_arms_than_voters_the_voters_take_turns_with_their_e_returns(
+    arms, voters, episodes, turns
+):
+    plan = plan_round(arms, voters, 3, 5)
+    assert (plan.episodes, plan.turns, plan.voters) == (episodes, turns, voters)
+    for v in range(voters):
+        mine = plan.voter == v
+        episodes_of_v = np.flatnonzero(mine.any(axis=1))
+        # a voter's episodes are one block, a turn, and its returns there its own
+        assert np.array_equal(episodes_of_v, np.arange(episodes_of_v[0], episodes_of_v[-1] + 1))
+        for c in range(3):
+            assert (mine & plan.counted & (plan.candidate == c)).sum() == 5
 
 
 def test_lambda_fixed_or_beta_clipped():
@@ -218,9 +247,9 @@ def test_vanilla_never_evaluates_and_needs_no_voters():
     assert evaluator.calls == [] and profiler.accepted is None and profiler.plan is None
 
 
-def test_the_profiler_checks_that_every_voter_has_an_arm_of_its_own():
-    with pytest.raises(ValueError, match="5 voters need at least 5 arms.*has 4"):
-        make_profiler("three_points", start=1.0, arms=4, voters=5)
+def test_with_fewer_arms_than_voters_the_profiler_lets_them_take_turns():
+    profiler, _, _ = make_profiler("three_points", start=1.0, arms=4, voters=5)
+    assert (profiler.plan.voters, profiler.plan.turns, profiler.plan.episodes) == (5, 2, 19)
 
 
 def test_profiler_state_round_trip():

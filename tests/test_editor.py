@@ -14,7 +14,7 @@ import pytest
 from helpers import BIN, FAST, SINKS_OFF
 from ports import free_port, is_free
 
-from unity_env.player_port import EDITOR_PORT
+from unity_env.player_port import BUILD_PORT, EDITOR_PORT
 
 TRAIN = [*FAST, *SINKS_OFF, "--set", "ddpg.learning_starts=2000"]
 
@@ -63,7 +63,7 @@ def test_the_editor_port_is_5004_and_open_when_the_run_says_press_play(tmp_path,
     trainer = start_trainer(tmp_path, "--episodes", "2", "--run-id", "editor")
     try:
         line = wait_for_line(trainer, "press Play")
-        assert f"Listening on 127.0.0.1:{editor_port} for the Unity Editor" in line
+        assert f"Listening on 127.0.0.1:{editor_port} " in line and "for the Unity Editor" in line
         assert "waiting up to 10 minutes" in line
         socket.create_connection(("127.0.0.1", editor_port), timeout=5).close()
         time.sleep(3)  # a person switches to the Editor
@@ -75,6 +75,32 @@ def test_the_editor_port_is_5004_and_open_when_the_run_says_press_play(tmp_path,
         assert "the Unity Editor (port 5004) speaks communication API 1.5.0" in rest
     finally:
         trainer.kill()
+
+
+def test_an_ml_agents_0_4_editor_connecting_to_5005_trains_with_unity_editor_alone(
+    tmp_path, editor_port
+):
+    if not is_free(BUILD_PORT):
+        pytest.skip(f"port {BUILD_PORT} is taken on this machine")
+    trainer = start_trainer(tmp_path, "--episodes", "2", "--run-id", "editor-0.4")
+    editor = None
+    try:
+        line = wait_for_line(trainer, "press Play")
+        assert f"127.0.0.1:{editor_port} (and {BUILD_PORT} for an ML-Agents 0.4 Editor)" in line
+        assert "A Play pressed before this line does not connect" in line
+        # a 0.4 Editor: its one port is a build's, 5005
+        play = ["--editor", "--protocol", "api4", "--num-arms", "4"]
+        editor = subprocess.Popen([str(BIN / "reacher-standin-build"), *play], cwd=tmp_path,
+                                  stderr=subprocess.DEVNULL)  # fmt: skip
+        code, rest = finish(trainer)
+        assert code == 0, rest
+        assert [e["episode"] for e in episodes(tmp_path / "editor-0.4")] == [1, 2]
+        assert "the Unity Editor (port 5005) speaks ML-Agents 0.4 (API-4)" in rest
+        assert editor.wait(timeout=30) == 0
+    finally:
+        trainer.kill()
+        if editor is not None:
+            editor.kill()
 
 
 def test_the_editor_prompt_comes_before_the_learner_loads(tmp_path):

@@ -1,13 +1,17 @@
 """reacher-eval's robustness report: a policy scored on every combination of environment
-parameters, each row on the same episodes."""
+parameters, each row on the same episodes; and policies scored at once where the episodes
+cannot be replayed (a build)."""
 
 import json
 import subprocess
 
+import numpy as np
 import pytest
 from helpers import BIN, train
 
 from reacher_agent.cli.evaluate import parameter_grid
+from reacher_agent.deploy.evaluation import evaluate_together
+from unity_env import make_env
 
 
 def reacher_eval(*args, check=True):
@@ -64,3 +68,24 @@ def test_a_change_outside_the_env_section_is_refused(trained):
     result = reacher_eval(trained, "--set", "ddpg.batch_size=7", check=False)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "reacher-eval only changes the env section, not 'ddpg.batch_size=7'" in result.stderr
+
+
+def test_policies_played_together_share_every_episode_and_swap_their_arms():
+    env = make_env("standin", num_arms=5).arms
+    seen = {0: [], 1: []}
+
+    def acting(c):
+        def act(obs):
+            seen[c].append(len(obs))
+            return np.full((len(obs), 4), 0.3 if c == 0 else -0.3, dtype=np.float32)
+
+        return act
+
+    try:
+        first, second = evaluate_together(env, [acting(0), acting(1)], episodes=2)
+    finally:
+        env.close()
+    assert first.shape == second.shape == (2, 5)  # as evaluate's: episodes x arms
+    # 4 episodes of 1000 decisions; in each, the groups of 3 and 2 arms trade places
+    per_episode = [seen[0][k * 1000] for k in range(4)]
+    assert per_episode == [3, 2, 3, 2] and len(seen[0]) == len(seen[1]) == 4000

@@ -137,3 +137,29 @@ def test_a_last_policy_worse_than_the_accepted_one_is_not_deployed(tmp_path, ski
     assert line.startswith("Reacher.onnx: the policy the last round accepted (episode 50), ")
     assert "; the policy the run ended with (episode 60) scored " in line
     assert "below the solved score" not in line
+
+
+@pytest.mark.parametrize("arms, pairing", [(4, "together"), (1, "none")])
+def test_on_a_build_the_candidates_play_at_once_on_arms_of_their_own(
+    tmp_path, skilled, arms, pairing
+):
+    # a build replays no episode for a seed (seeded=False); the stand-in plays one here
+    run = RunPaths(tmp_path / "run")
+    checkpoint = run.checkpoints / "episode-000060"
+    learner = learner_with(skilled)
+    broken = {k: torch.zeros_like(v) if k == max(skilled) else v for k, v in skilled.items()}
+    export_policy(learner, checkpoint / "Reacher.onnx", broken)
+    env = make_env("standin", num_arms=arms).arms
+    try:
+        final = FinalRound(env, run, "Reacher?team=0",
+                           export=lambda params, path: export_policy(learner, path, params),
+                           accepted=lambda: (50, skilled), episodes=1, seeded=False)  # fmt: skip
+        result = final.run(60, checkpoint)
+    finally:
+        env.close()
+    record = result.record(60)
+    assert record["pairing"] == pairing and record["winner"] == "accepted"
+    assert result.decisions == 2 * 1000  # as many episodes as one after the other
+    line = result.line()
+    said = "played at once" if pairing == "together" else "one after the other, on different"
+    assert said in line and "--seed" not in line and "on episodes of the build's own" in line

@@ -46,6 +46,20 @@ def test_a_run_is_built_from_its_configuration_then_trained(tmp_path):
     assert [r["episode"] for r in events(paths, "profiling")] == [2]
 
 
+def test_with_one_arm_the_voters_take_turns_and_the_run_says_so(tmp_path):
+    paths = RunPaths(tmp_path / "run")
+    paths.root.mkdir()
+    one_arm = build_config({**SMALL, "env": {"num_arms": 1}})
+    wiring.train(one_arm, paths)
+    [said] = [r["message"] for r in events(paths, "note") if "take turns" in r["message"]]
+    assert said.startswith("profiling: 2 voters and 1 arm, so the voters take turns (2 of them)")
+    assert "12 evaluation episodes a round" in said  # 2 turns of 3 candidates x E = 2
+    [round_] = events(paths, "profiling")
+    assert round_["eval_episodes"] == 12
+    assert {name: len(per_voter) for name, per_voter in round_["scores"].items()} == {
+        "old": 2, "new": 2, "mix": 2}  # fmt: skip
+
+
 def test_a_resumed_build_continues_from_the_checkpoint_with_the_folder_made_to_agree(tmp_path):
     paths = RunPaths(tmp_path / "run")
     paths.root.mkdir()

@@ -3,6 +3,7 @@ program speaking the ML-Agents wire protocol), through the adapter and through r
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -104,6 +105,14 @@ def test_missing_or_not_executable_build_fails_before_launch(tmp_path):
     plain.write_text("#!/bin/sh\n")
     with pytest.raises(UnityBuildError, match="not executable; make it so with: chmod \\+x"):
         UnityReacher(plain)
+
+
+def test_a_unity_player_without_its_data_folder_fails_before_launch(tmp_path):
+    player = tmp_path / "Reacher.x86_64"  # a compiled program, as a Unity player is
+    shutil.copyfile("/bin/true", player)
+    player.chmod(0o755)
+    with pytest.raises(UnityBuildError, match="Reacher_Data/ is not beside .*Unzip the whole"):
+        UnityReacher(player, base_port=free_port())
 
 
 def test_a_taken_port_names_the_port_and_the_flag(build):

@@ -7,6 +7,7 @@ Whatever fails on the way, the port is closed and the player ended before the er
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import subprocess
@@ -56,7 +57,23 @@ def check_build(file_name: str | os.PathLike) -> Path:
         raise UnityBuildError(f"{path} is a folder; pass the build's executable inside it")
     if not os.access(path, os.X_OK):
         raise UnityBuildError(f"{path} is not executable; make it so with: chmod +x {path}")
+    data = path.with_name(f"{path.stem}_Data")
+    if _is_program(path) and not data.is_dir():  # a Unity player; a script needs none
+        raise UnityBuildError(
+            f"{data.name}/ is not beside {path}: a Unity player reads its scene from there. "
+            "Unzip the whole build and keep its files together (Reacher_Linux.zip holds "
+            "Reacher.x86_64 and Reacher_Data/)"
+        )
     return path
+
+
+def _is_program(path: Path) -> bool:
+    """Whether ``path`` is a compiled Linux program (an ELF file), as a Unity player is."""
+    try:
+        with path.open("rb") as file:
+            return file.read(4) == b"\x7fELF"
+    except OSError:
+        return False
 
 
 def compatible(first: FirstMessage) -> bool:
@@ -80,6 +97,30 @@ def player_args(port: int, no_graphics: bool, log_path: Path | None) -> list[str
     return args
 
 
+def launch(file_name: str, args: list[str], cwd: Path) -> subprocess.Popen:
+    """Start the build as ``mlagents_envs.env_utils.launch_executable`` does (its path
+    resolution, a session of its own, its output discarded unless mlagents-envs logs at DEBUG),
+    but in the working directory ``cwd``, which that function does not take: a player writes
+    there (an ML-Agents 0.4 player its ``unity-environment.log``), and each player of a run has
+    its own, never the folder the user ran the trainer from."""
+    launch_string = env_utils.validate_environment_path(file_name)
+    if launch_string is None:
+        raise UnityEnvironmentException(
+            f"Couldn't launch the {file_name} environment. Provided filename does not match "
+            "any environments."
+        )
+    cwd.mkdir(parents=True, exist_ok=True)
+    output = subprocess.DEVNULL if env_utils.logger.level > logging.DEBUG else None
+    try:
+        return subprocess.Popen([os.path.abspath(launch_string), *args], cwd=cwd,
+                                start_new_session=True, stdout=output, stderr=output)  # fmt: skip
+    except PermissionError as error:
+        raise UnityEnvironmentException(
+            f"Error when trying to launch environment - make sure permissions are set "
+            f'correctly. For example "chmod -R 755 {launch_string}"'
+        ) from error
+
+
 def connect(
     name: str,
     port: PlayerPort,
@@ -88,22 +129,24 @@ def connect(
     *,
     no_graphics: bool,
     log_path: Path | None,
+    cwd: Path | None,
     connect_wait: float,
     timeout_wait: float,
     seed: int,
     time_scale: float,
     engine_settings: Mapping[str, int | None],
 ) -> tuple[Player, FirstMessage]:
-    """Launch the build ``file_name`` (``None``: wait for the Editor) to connect to ``port``;
-    the environment of the protocol it speaks, and its first message. ``name`` is how errors
-    name the player."""
+    """Launch the build ``file_name`` (``None``: wait for the Editor) in the working directory
+    ``cwd`` to connect to ``port``; the environment of the protocol it speaks, and its first
+    message. ``name`` is how errors name the player."""
     process = None
     try:
         if file_name is not None:
+            assert cwd is not None, "a build needs a working directory"
             if log_path is not None:
                 log_path.parent.mkdir(parents=True, exist_ok=True)
             args = player_args(port.port, no_graphics, log_path)
-            process = env_utils.launch_executable(file_name, args)
+            process = launch(file_name, args, cwd)
         first = port.first_message(connect_wait, _poller(process))
         check_version(name, first, protocol)
         if first.protocol == API4:
@@ -120,7 +163,8 @@ def connect(
             raise NoConnection(_not_connected(name, port, file_name, connect_wait, log_path)
                                ) from None  # fmt: skip
         if isinstance(error, UnityEnvironmentException | UnityCommunicatorStoppedException):
-            raise UnityBuildError(f"could not start {name}: {error}") from None
+            where = f"; its log: {log_path}" if log_path is not None else ""
+            raise UnityBuildError(f"could not start {name}: {error}{where}") from None
         raise
 
 
@@ -153,6 +197,18 @@ def describe(name: str, first: FirstMessage, env: Player) -> dict[str, Any]:
         about["package_version"] = package
         about["message"] = (
             f"{name} speaks communication API {first.version} (com.unity.ml-agents {package})"
+        )
+    return about
+
+
+def started(about: dict[str, Any], env: Player, params: dict[str, float]) -> dict[str, Any]:
+    """:func:`describe`'s record once the player has reset for its first episode: with the
+    environment parameters its episodes play under, and how a 0.4 player was given them."""
+    about = {**about, "env_params": params}
+    if isinstance(env, Api4Environment) and env.resets > 1:
+        about["message"] += (
+            "; a 0.4 player applies none of the parameters of its start-up RESET, so a second "
+            "one set them before the first episode"
         )
     return about
 

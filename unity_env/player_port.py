@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
@@ -77,10 +77,13 @@ class PortTaken(UnityBuildError):
     """The port the trainer listens on for the build is held by another process."""
 
 
-def open_port(number: int, bind: str = LOOPBACK, editor: bool = False) -> PlayerPort:
-    """A :class:`PlayerPort` on ``number``, or :class:`PortTaken` saying what to do."""
+def open_port(
+    number: int, bind: str = LOOPBACK, editor: bool = False, also: Sequence[int] = ()
+) -> PlayerPort:
+    """A :class:`PlayerPort` on ``number`` (and ``also``), or :class:`PortTaken` saying what
+    to do."""
     try:
-        return PlayerPort(number, bind)
+        return PlayerPort(number, bind, also)
     except UnityWorkerInUseException:
         hint = (
             "close the other run, or pass another --base-port (and point the Editor at it)"
@@ -92,12 +95,17 @@ def open_port(number: int, bind: str = LOOPBACK, editor: bool = False) -> Player
         ) from None
 
 
-def editor_instructions(bind: str, port: int, wait: float) -> str:
-    """What a run waiting for the Unity Editor prints at once."""
+def editor_instructions(bind: str, port: int, wait: float, also: Sequence[int] = ()) -> str:
+    """What a run waiting for the Unity Editor prints at once (``also``: the ports it listens
+    on besides ``port``, for an ML-Agents 0.4 Editor)."""
     minutes = f"{wait / 60:g} minutes" if wait >= 120 else f"{wait:g} s"
+    where = shown_address(bind, port)
+    if also:
+        where += "".join(f" (and {p} for an ML-Agents 0.4 Editor)" for p in also)
     return (
-        f"Listening on {shown_address(bind, port)} for the Unity Editor: press Play in the Unity "
-        f"Editor to start training (waiting up to {minutes}; --timeout-wait sets it)"
+        f"Listening on {where} for the Unity Editor: press Play in the Unity Editor to start "
+        f"training (waiting up to {minutes}; --timeout-wait sets it). A Play pressed before "
+        "this line does not connect (the Editor tries once): press Stop, then Play"
     )
 
 
@@ -107,16 +115,49 @@ def tell_user(message: str) -> None:
 
 
 def open_editor_port(
-    base_port: int | None = None, bind: str = LOOPBACK, timeout_wait: float | None = None
+    base_port: int | None = None,
+    bind: str = LOOPBACK,
+    timeout_wait: float | None = None,
+    protocol: str = "auto",
 ) -> PlayerPort:
     """The Unity Editor's port, opened and announced: a command opens it first thing, before
-    it loads the learner, so that Play can be pressed at once."""
-    number = EDITOR_PORT if base_port is None else base_port
-    port = open_port(number, bind, editor=True)
-    tell_user(
-        editor_instructions(bind, number, EDITOR_WAIT if timeout_wait is None else timeout_wait)
-    )
+    it loads the learner, so that Play can be pressed at once. Unless ``base_port`` says, that
+    is 5004, where an Editor of ML-Agents Release 1 and later connects, and 5005 too, where an
+    ML-Agents 0.4 Editor does (its one port, a build's), if that is free (``protocol`` api1 or
+    api4: the one of that protocol's Editor only)."""
+    if base_port is not None:
+        number, also = base_port, []
+    elif protocol == API4:
+        number, also = BUILD_PORT, []
+    elif protocol == API1:
+        number, also = EDITOR_PORT, []
+    else:
+        number, also = EDITOR_PORT, [BUILD_PORT] if is_free(BUILD_PORT, bind) else []
+    port = open_port(number, bind, editor=True, also=also)
+    wait = EDITOR_WAIT if timeout_wait is None else timeout_wait
+    tell_user(editor_instructions(bind, number, wait, also))
     return port
+
+
+def is_free(number: int, bind: str = LOOPBACK) -> bool:
+    """Whether no process holds port ``number`` on ``bind``."""
+    try:
+        _check_free(number, bind)
+    except UnityWorkerInUseException:
+        return False
+    return True
+
+
+def _check_free(number: int, bind: str) -> None:
+    host = "127.0.0.1" if bind == LOOPBACK else bind.strip("[]")
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        # as RpcCommunicator: a port in TIME_WAIT after an earlier run is free
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, number))
+        except OSError:
+            raise UnityWorkerInUseException(number) from None
 
 
 class _Exchange:
@@ -173,12 +214,14 @@ class PlayerPort:
         port: the port to listen on.
         bind: the address to listen on; loopback (``localhost``) unless the player runs on
             another host.
+        also: more ports to listen on, for the same one player (the Unity Editor: 5004 for
+            ML-Agents Release 1 and later, 5005 for 0.4).
 
-    Raises ``UnityWorkerInUseException`` when another process holds the port.
+    Raises ``UnityWorkerInUseException`` when another process holds one of the ports.
     """
 
-    def __init__(self, port: int, bind: str = LOOPBACK) -> None:
-        self.port, self.bind = port, bind
+    def __init__(self, port: int, bind: str = LOOPBACK, also: Sequence[int] = ()) -> None:
+        self.port, self.bind, self.also = port, bind, list(also)
         self.protocol: str | None = None  # set by the first message
         self.from_player: queue.Queue[tuple[str, Any]] = queue.Queue()
         self.to_player: queue.Queue[Any] = queue.Queue()
@@ -197,25 +240,19 @@ class PlayerPort:
             self.server.add_generic_rpc_handlers(
                 [grpc.method_handlers_generic_handler(service, {"Exchange": handler})]
             )
-        try:
-            bound = self.server.add_insecure_port(address(bind, port))
-        except RuntimeError:
-            bound = 0
-        if not bound:
-            raise UnityWorkerInUseException(port)
+        for number in (port, *self.also):
+            try:
+                bound = self.server.add_insecure_port(address(bind, number))
+            except RuntimeError:
+                bound = 0
+            if not bound:
+                raise UnityWorkerInUseException(number)
         self.server.start()
         _close_at_exit(self)
 
     def _check_free(self) -> None:
-        host = "127.0.0.1" if self.bind == LOOPBACK else self.bind.strip("[]")
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        with socket.socket(family, socket.SOCK_STREAM) as s:
-            # as RpcCommunicator: a port in TIME_WAIT after an earlier run is free
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                s.bind((host, self.port))
-            except OSError:
-                raise UnityWorkerInUseException(self.port) from None
+        for number in (self.port, *self.also):
+            _check_free(number, self.bind)
 
     def receive(self, timeout: float, poll: Callable[[], None] | None = None) -> Any:
         """The player's next message. ``poll`` (is the player's process alive? it raises if

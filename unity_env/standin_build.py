@@ -18,8 +18,9 @@ message carries the next episode's first observation (0.4's ``Agent.ResetIfDone`
 ``SendInfo``).
 
 With ``--editor`` it plays the Unity Editor instead of a build: started by hand after the
-trainer, on port 5004 unless told otherwise; Ctrl-C or SIGTERM is the Stop button (it tells the
-trainer with status 400, as the Editor's Academy does, and exits).
+trainer, on port 5004 unless told otherwise (an ML-Agents 0.4 Editor: 5005, as a 0.4 build);
+Ctrl-C or SIGTERM is the Stop button (it tells the trainer with status 400, as the Editor's
+Academy does, and exits).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessagePro
 from mlagents_envs.side_channel import IncomingMessage, SideChannel
 from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
 
-from unity_env.spec import ACT_DIM, BEHAVIOR_NAME, EnvParams
+from unity_env.spec import ACT_DIM, BEHAVIOR_NAME, MAX_DECISIONS, EnvParams
 from unity_env.standin import StandinReacher
 
 COMMUNICATION_VERSION = "1.5.0"
@@ -132,11 +133,12 @@ class StandinPlayer:
 
     METHOD = "/communicator_objects.UnityToExternalProto/Exchange"
     Message = UnityMessageProto
+    DECISIONS = MAX_DECISIONS  # an episode's
 
     def __init__(self, port: int, num_arms: int, version: str | None = None) -> None:
         self.port = port
         self.version = version or COMMUNICATION_VERSION
-        self.env = StandinReacher(num_arms)
+        self.env = StandinReacher(num_arms, max_decisions=self.DECISIONS)
         self.engine = EngineConfigurationReceiver()
         self.parameters = EnvironmentParametersReceiver()
         self.channels = SideChannelManager([self.engine, self.parameters, AnalyticsReceiver()])
@@ -280,12 +282,15 @@ class StandinPlayer:
         return [(step.obs, step.reward, True), self._reset()]
 
 
-def install(directory: Path, protocol: str = "api1") -> Path:
+def install(directory: Path, protocol: str = "api1", num_arms: int = 20) -> Path:
     """Lay down an executable ``Reacher.x86_64`` in ``directory`` that starts this build,
-    speaking ``protocol`` (``api4``: as the 2018 Udacity build, an ML-Agents 0.4 player)."""
+    speaking ``protocol`` (``api4``: as the 2018 Udacity build, an ML-Agents 0.4 player), with
+    ``num_arms`` arms (the Udacity builds: 20, or 1)."""
     directory.mkdir(parents=True, exist_ok=True)
     target = directory / "Reacher.x86_64"
     speaks = " --protocol api4" if protocol == "api4" else ""
+    if num_arms != 20:
+        speaks += f" --num-arms {num_arms}"
     target.write_text(
         "#!/bin/sh\n"
         "# The reacher-agent stand-in build: launch it as a Unity Reacher build.\n"
@@ -341,13 +346,13 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     if args.install is not None:
-        print(install(args.install, args.protocol))
+        print(install(args.install, args.protocol, args.num_arms))
         return 0
     port = args.port if args.protocol == "api4" else args.mlagents_port
-    if port is None and args.editor:
+    if port is None and args.protocol == "api4":
+        port = 5005  # a 0.4 player's default, the Editor's too (CommunicatorParameters.port)
+    elif port is None and args.editor:
         port = 5004  # the Editor's training port (ML-Agents' Academy.k_EditorTrainingPort)
-    elif port is None and args.protocol == "api4":
-        port = 5005  # a 0.4 player's default
     elif port is None:
         print("error: --mlagents-port is required (UnityEnvironment passes it)", file=sys.stderr)
         return 2

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -26,13 +28,8 @@ from mlagents_envs.exception import (
 )
 
 from unity_env.api4.environment import UnknownParameters
-from unity_env.arms import (
-    ArmStep,
-    EnvironmentCrashed,
-    EnvironmentFault,
-    UnityBuildError,
-    check_actions,
-)
+from unity_env.arms import ArmStep, EnvironmentFault, UnityBuildError, check_actions
+from unity_env.errors import BuildCrashed, BuildExited, EditorStopped, NoAgents, SpecChanged
 from unity_env.launch import (
     CLOSE_WAIT,
     PROTOCOLS,
@@ -41,10 +38,12 @@ from unity_env.launch import (
     connect,
     describe,
     read_spec,
+    started,
 )
 from unity_env.mlagents_client import BadValues
 from unity_env.player_port import (
     ANSWER_WAIT,
+    API4,
     BUILD_PORT,
     EDITOR_PORT,
     EDITOR_WAIT,
@@ -60,31 +59,6 @@ PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before 
 MOVES = 20  # worker ids a restart tries after its own
 
 
-class BuildCrashed(UnityBuildError, EnvironmentCrashed):
-    """The build died or stopped answering in the middle of a run (it can be restarted)."""
-
-
-class NoAgents(EnvironmentCrashed):
-    """The build stopped sending its arms' steps (a scene that reloaded, agents disabled): a
-    restart may bring them back."""
-
-
-class BuildExited(EnvironmentFault):
-    """The build exited by itself with status 0 mid-episode: its window was closed, or it quit.
-    That is someone's decision, not a crash, so the run does not launch it again; it saves and
-    stops."""
-
-
-class SpecChanged(EnvironmentFault):
-    """The build the run relaunched is not the one it trained on (other sizes or behavior)."""
-
-
-class EditorStopped(EnvironmentFault):
-    """The Unity Editor left Play mode (Stop pressed, the Editor closed or crashed) or failed
-    mid-run. Only a person can start it again, so the run saves and stops, and says how to go
-    on: never a relaunch, never another port."""
-
-
 class UnityReacher:
     """A Unity Reacher build, or the Unity Editor in Play mode, as an :class:`ArmsEnv`.
 
@@ -96,7 +70,8 @@ class UnityReacher:
         file_name: the build's executable; ``None`` waits for the Unity Editor to press Play.
         worker_id: offset to ``base_port`` (several builds at once; 0 for the Editor).
         base_port: the port the trainer listens on is ``base_port + worker_id``; ``None``:
-            5005 for a build, 5004 for the Editor (mlagents-envs' defaults).
+            5005 for a build, for the Editor 5004 and 5005 (where Editors of ML-Agents Release
+            1 and later, and of 0.4, connect).
         no_graphics: run headless (``-nographics -batchmode``).
         time_scale: Unity's time scale (EngineConfigurationChannel; API-4 takes none).
         env_params: the build's environment parameters, sent before the first episode.
@@ -140,6 +115,8 @@ class UnityReacher:
         self.worker_id = worker_id
         self.base_port = base_port if base_port is not None else (
             EDITOR_PORT if self.editor else BUILD_PORT)  # fmt: skip
+        # the Editor on no port of the user's: 5004, and 5005 for an ML-Agents 0.4 Editor
+        self._editor_default_ports = self.editor and base_port is None
         self.no_graphics = no_graphics
         self.time_scale = time_scale
         self.params = EnvParams().updated(dict(env_params or {}))
@@ -157,6 +134,7 @@ class UnityReacher:
         self.about: dict[str, Any] = {}
         self._decision = 0  # decisions into the episode, for messages
         self._env: Player | None = None
+        self._temporary_dir: Path | None = None
         self._launch(port)
 
     # -- ArmsEnv ---------------------------------------------------------------------------
@@ -171,6 +149,19 @@ class UnityReacher:
         if self.editor:
             return f"the Unity Editor (port {self.base_port})"
         return f"the build {self.file_name} (worker id {self.worker_id})"
+
+    @property
+    def working_dir(self) -> Path | None:
+        """Where the build runs (``None``: the Editor): ``Player-<worker_id>/`` in
+        ``log_folder`` (a 0.4 player writes ``unity-environment.log`` there), or a temporary
+        folder, removed on close."""
+        if self.editor:
+            return None
+        if self.log_folder is not None:
+            return self.log_folder / f"Player-{self.worker_id}"
+        if self._temporary_dir is None:
+            self._temporary_dir = Path(tempfile.mkdtemp(prefix="reacher-player-"))
+        return self._temporary_dir
 
     @property
     def log_path(self) -> Path | None:
@@ -256,6 +247,9 @@ class UnityReacher:
             except UnityEnvironmentException:
                 pass
             self._env = None
+        if self._temporary_dir is not None:
+            shutil.rmtree(self._temporary_dir, ignore_errors=True)
+            self._temporary_dir = None
 
     def restart(self) -> str | None:
         """Close whatever is left of the build and launch it again (after a crash). If another
@@ -302,17 +296,20 @@ class UnityReacher:
         in the protocol its first message speaks."""
         number = self.base_port + self.worker_id
         if port is None and self.editor:  # says where, and to press Play
-            port = open_editor_port(number, self.bind, self.connect_wait)
+            asked = None if self._editor_default_ports else number
+            port = open_editor_port(asked, self.bind, self.connect_wait, self.protocol)
         elif port is None:
             port = open_port(number, self.bind)
         self._env, first = connect(
             self.name, port, self.file_name, self.protocol,
-            no_graphics=self.no_graphics, log_path=self.log_path,
+            no_graphics=self.no_graphics, log_path=self.log_path, cwd=self.working_dir,
             connect_wait=self.connect_wait, timeout_wait=self.timeout_wait,
             seed=self.seed + self.launches, time_scale=self.time_scale,
             engine_settings=self.engine_settings,
         )  # fmt: skip
         self.launches += 1
+        if self._editor_default_ports and first.protocol == API4:
+            self.base_port = BUILD_PORT  # a 0.4 Editor connects to 5005
         self.about = describe(self.name, first, self._env)
         try:
             self._send_params()
@@ -322,6 +319,7 @@ class UnityReacher:
         except BaseException:  # a build it cannot train on: never left running
             self.close()
             raise
+        self.about = started(self.about, self._env, self.params.as_dict())
         self._done = np.ones(self.num_arms, dtype=bool)
 
     @property

@@ -37,7 +37,13 @@ def eval_parser() -> argparse.ArgumentParser:
         "model (run by onnxruntime, on its run's environment if it sits in a run folder)",
     )
     parser.add_argument("--episodes", type=int, default=1, help="episodes to run (default: 1)")
-    parser.add_argument("--seed", type=int, default=EVAL_SEED, help="environment seed")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=EVAL_SEED,
+        help="environment seed: on the stand-in, episode e is seeded with SEED + e; a Unity "
+        "build is launched with it (it takes one seed, at launch)",
+    )
     parser.add_argument("--device", help="auto, cpu, cuda or cuda:N")
     parser.add_argument(
         "--json", type=Path, metavar="FILE", help="also write the scores (every row's) as JSON"

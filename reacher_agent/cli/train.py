@@ -225,7 +225,7 @@ def _open_editor_port(config: Config):
         return None
     from unity_env.player_port import open_editor_port
 
-    return open_editor_port(u.base_port, u.bind, u.timeout_wait)
+    return open_editor_port(u.base_port, u.bind, u.timeout_wait, u.protocol)
 
 
 def _last_good(paths) -> str:

@@ -8,7 +8,7 @@ from reacher_agent.consensus.candidates import (
     mix,
     snapshot,
 )
-from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
+from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation, plan_round
 from reacher_agent.consensus.profiler import RewardProfiler, Rollouts, RoundResult, Scored
 from reacher_agent.consensus.voting import Vote, split_voters, vote
 
@@ -24,6 +24,7 @@ __all__ = [
     "Vote",
     "mix",
     "plan_evaluation",
+    "plan_round",
     "snapshot",
     "split_voters",
     "vote",

@@ -20,8 +20,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from reacher_agent.consensus.candidates import VARIANT_CANDIDATES, MixLambda, Snapshot
-from reacher_agent.consensus.plan import EvaluationPlan, plan_evaluation
-from reacher_agent.consensus.voting import Vote, split_voters, vote
+from reacher_agent.consensus.plan import EvaluationPlan, plan_round
+from reacher_agent.consensus.voting import Vote, vote
 
 
 class Scored(NamedTuple):
@@ -52,7 +52,8 @@ class RewardProfiler:
     Args:
         variant: ``vanilla`` (never evaluates), ``lookback``, ``mixup`` or ``three_points``.
         every_episodes: training episodes between rounds.
-        num_arms: arms in the environment, split among the voters (each needs one of its own).
+        num_arms: arms in the environment, split among the voters (with fewer arms than
+            voters, the voters take turns: :func:`~reacher_agent.consensus.plan.plan_round`).
         voters: how many voters.
         eval_episodes: returns per voter and candidate (E).
         mix_lambda: the mixing weight, fixed or drawn per round.
@@ -96,8 +97,7 @@ class RewardProfiler:
         self.accepted: Snapshot | None = None
         self.plan: EvaluationPlan | None = None
         if self.candidates:  # vanilla holds no rounds and needs no voters
-            voter_arms = split_voters(num_arms, voters)
-            self.plan = plan_evaluation(voter_arms, len(self.candidates), eval_episodes)
+            self.plan = plan_round(num_arms, voters, len(self.candidates), eval_episodes)
             self.accepted = get_params().copy()
 
     def due(self, episode: int) -> bool:

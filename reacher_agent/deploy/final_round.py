@@ -11,6 +11,13 @@ seeds of the final round's own (:data:`FINAL_SEED`), the build's default values 
 environment parameters that vary. The higher mean return is deployed, a tie going to the older
 policy (the paper's rule); ``selection.json`` records it as ``reacher-select`` does. The
 deployed model's score is what ``reacher-eval MODEL --episodes E --seed FINAL_SEED`` prints.
+
+A Unity build takes its seed once, at launch, so its episodes cannot be replayed for each
+candidate: there the candidates play at once, each on its own group of the arms, the groups
+handed on every episode (:func:`~reacher_agent.deploy.evaluation.evaluate_together`; as many
+episodes as one after the other), so that every candidate meets the same episodes. A build
+with fewer arms than candidates (the one-arm Reacher) cannot do that: its candidates play one
+after the other, on different episodes, and the run's last line says so.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from reacher_agent.deploy.evaluation import evaluate
+from reacher_agent.deploy.evaluation import can_play_together, evaluate, evaluate_together
 from reacher_agent.deploy.onnx_model import OnnxPolicy
 from reacher_agent.deploy.selection import Saved, Selection, deploy, select
 from reacher_agent.training.folder import RunPaths, list_checkpoints
@@ -44,6 +51,9 @@ class FinalResult(NamedTuple):
     eval_time: float
     deployed: Path
     solved_score: float
+    # how the candidates met the same episodes: seeds (the stand-in's), together (a build: at
+    # once), none (a build with too few arms: they did not); alone (a build: one candidate)
+    pairing: str = "seeds"
 
     def record(self, episode: int) -> dict[str, Any]:
         """The ``final`` event of ``metrics.jsonl``."""
@@ -65,6 +75,7 @@ class FinalResult(NamedTuple):
             "score": self.selection.best_score,
             "eval_episodes": self.episodes * len(self.selection.scored),
             "seed": self.seed,
+            "pairing": self.pairing,
             "eval_time": self.eval_time,
             "deployed": str(self.deployed),
             "message": self.line(),
@@ -86,14 +97,28 @@ class FinalResult(NamedTuple):
         )
         return (
             f"{self.deployed.name}: {WHAT[self.names[best.episode]]} (episode {best.episode}), "
-            f"{score:.2f} over {self.episodes} episodes of every arm{others}{below}. "
-            f"reacher-eval {self.deployed} --episodes {self.episodes} --seed {self.seed} scores "
-            "it again"
+            f"{score:.2f} over {self.episodes} episodes of every arm{others}{PAIRING[self.pairing]}"
+            f"{below}. {self._again()}"
         )
+
+    def _again(self) -> str:
+        command = f"reacher-eval {self.deployed} --episodes {self.episodes}"
+        if self.pairing == "seeds":
+            return f"{command} --seed {self.seed} scores it again"
+        return f"{command} scores it again, on episodes of the build's own"
 
 
 WHAT = {"last": "the policy the run ended with", "accepted": "the policy the last round accepted",
         "checkpoint": "the policy of an earlier checkpoint"}  # fmt: skip
+PAIRING = {
+    "seeds": "",
+    "alone": "",
+    "together": " (played at once, each on its own arms, swapped every episode: a build "
+    "replays no episode)",
+    "none": " (one after the other, on different episodes: a build replays none, and its "
+    "arms are too few to play the candidates at once; the difference is partly the "
+    "episodes')",
+}
 
 
 class FinalRound:
@@ -109,6 +134,8 @@ class FinalRound:
         episodes: episodes of all the arms per candidate.
         options: the environment parameters to score on (None: leave them as they are).
         solved_score: below it, the run's last line says so.
+        seeded: whether ``env`` replays an episode for a seed (the stand-in); a Unity build
+            does not, and its candidates play at once.
     """
 
     def __init__(
@@ -121,6 +148,7 @@ class FinalRound:
         episodes: int,
         options: Mapping[str, float] | None = None,
         solved_score: float = 30.0,
+        seeded: bool = True,
     ) -> None:
         self.env = env
         self.paths = paths
@@ -130,6 +158,7 @@ class FinalRound:
         self.episodes = episodes
         self.options = options
         self.solved_score = solved_score
+        self.seeded = seeded
 
     def candidates(self, episode: int, last_checkpoint: Path) -> tuple[list[Saved], dict[int, str]]:
         """The policies to compare, oldest first: the last, and the accepted one (written as
@@ -158,22 +187,32 @@ class FinalRound:
         """Score the candidates, deploy the best as the run's model; what was done."""
         started = time.perf_counter()
         saved, names = self.candidates(episode, last_checkpoint)
-        policies: list[_Counting] = []
+        policies = [_Counting(OnnxPolicy(s.model, self.env.obs_dim, self.env.act_dim))
+                    for s in saved]  # fmt: skip
+        if self.seeded:
+            pairing = "seeds"
+        elif len(saved) == 1:
+            pairing = "alone"
+        else:
+            pairing = "together" if can_play_together(self.env, len(saved)) else "none"
 
         def score(models: list[Path]) -> list[float]:
-            policies.extend(_Counting(OnnxPolicy(m, self.env.obs_dim, self.env.act_dim))
-                            for m in models)  # fmt: skip
+            if pairing == "together":
+                together = evaluate_together(self.env, policies, self.episodes, self.options)
+                return [float(r.mean()) for r in together]
             return [float(evaluate(self.env, p, self.episodes, FINAL_SEED, self.options).mean())
                     for p in policies]  # fmt: skip
 
         chosen = select(saved, score)
-        decisions = sum(p.decisions for p in policies)
+        # the environment's decisions: together, every candidate acted at each one
+        counts = [p.decisions for p in policies]
+        decisions = max(counts) if pairing == "together" else sum(counts)
         settings = {"episodes": self.episodes, "seed": FINAL_SEED, "every": None,
                     "final_round": True}  # fmt: skip
         deployed = deploy(self.paths, chosen, settings)
         return FinalResult(
             chosen, names, self.episodes, FINAL_SEED, decisions, time.perf_counter() - started,
-            deployed, self.solved_score,
+            deployed, self.solved_score, pairing,
         )  # fmt: skip
 
 

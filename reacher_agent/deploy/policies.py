@@ -11,11 +11,12 @@ import numpy as np
 
 from reacher_agent.config import Config
 from reacher_agent.ddpg import GreedyPolicy, Learner
-from reacher_agent.deploy.evaluation import evaluate
+from reacher_agent.deploy.evaluation import can_play_together, evaluate, evaluate_together
 from reacher_agent.deploy.onnx_model import OnnxPolicy, export_policy, learner_from_state
 from reacher_agent.training import checkpoint as ckpt
 from reacher_agent.training.environments import make_arms_env, resolve_device
 from reacher_agent.training.folder import RunPaths, model_file_name
+from unity_env.arms import ArmsEnv
 from unity_env.spec import BEHAVIOR_NAME
 
 
@@ -26,10 +27,20 @@ def _does_not_fit(checkpoint: Path, error: Exception) -> ckpt.CheckpointError:
     )
 
 
+def seeded_env(config: Config, seed: int) -> ArmsEnv:
+    """The environment of ``config`` to score on. The stand-in replays an episode for each
+    seed (``seed + e`` for episode ``e``); a Unity build takes its seed once, at launch, so it is
+    launched with ``seed``: the same seed gives it the same start (its own goals, not the
+    stand-in's), and its later episodes follow from it."""
+    if config.env.kind == "unity":
+        config = config.model_copy(update={"train": config.train.model_copy(update={"seed": seed})})
+    return make_arms_env(config)
+
+
 def evaluate_checkpoint(config: Config, checkpoint: Path, episodes: int, seed: int) -> np.ndarray:
     """Per-arm returns ``[episodes, n_arms]`` of a checkpoint's deterministic policy."""
     state = ckpt.load_checkpoint(checkpoint)
-    env = make_arms_env(config)
+    env = seeded_env(config, seed)
     try:
         device = resolve_device(config.ddpg.device)
         learner = Learner(config.ddpg, env.obs_dim, env.act_dim, env.obs_scale, device, seed=0)
@@ -52,13 +63,15 @@ def evaluate_models(
     config: Config, models: list[Path], episodes: int, seed: int
 ) -> list[np.ndarray]:
     """:func:`evaluate_model` of each model, on the same episodes (the same seeds) of one
-    environment (a build starts once)."""
-    env = make_arms_env(config)
+    environment. A build (launched once) replays no episode: there the models play at once,
+    each on its own arms, swapped every episode (:func:`evaluate_together`), where it has an
+    arm for each."""
+    env = seeded_env(config, seed)
     try:
-        return [
-            evaluate(env, OnnxPolicy(model, env.obs_dim, env.act_dim), episodes, seed)
-            for model in models
-        ]
+        policies = [OnnxPolicy(model, env.obs_dim, env.act_dim) for model in models]
+        if config.env.kind == "unity" and can_play_together(env, len(policies)):
+            return evaluate_together(env, policies, episodes)
+        return [evaluate(env, policy, episodes, seed) for policy in policies]
     finally:
         env.close()
 

@@ -4,7 +4,7 @@ environment, every arm with its assigned candidate; their transitions may go int
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -18,14 +18,17 @@ Acts = Callable[[np.ndarray], np.ndarray]  # obs [n, obs_dim] -> actions [n, act
 PolicyWith = Callable[[Snapshot], Acts]  # the deterministic actions of given parameters
 
 
-class _AssignedPolicy:
-    """Each arm acts with its assigned candidate's parameters; no noise."""
+class AssignedPolicy:
+    """Each arm acts with its assigned candidate's policy (``assignment[arm]`` indexes
+    ``policies``, deterministic actions ``[n, obs_dim] -> [n, act_dim]``); no noise."""
 
-    def __init__(self, policies: list[Acts], assignment: np.ndarray) -> None:
+    def __init__(self, policies: Sequence[Acts], assignment: np.ndarray) -> None:
+        self.policies = policies
         self.groups = [(policies[c], np.flatnonzero(assignment == c)) for c in range(len(policies))]
 
     def reset(self) -> None:
-        pass
+        for policy in self.policies:  # an exported model's has a reset(); a function none
+            getattr(policy, "reset", lambda: None)()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         actions = None
@@ -75,12 +78,12 @@ class CandidateRollouts:
         decisions = 0
         options = self.conditions(round_) if self.conditions is not None else None
         for j in range(plan.episodes):
-            policy = _AssignedPolicy(policies, plan.candidate[j])
+            policy = AssignedPolicy(policies, plan.candidate[j])
             seed = eval_seed(self.seed, round_, j)
             result = run_episode(self.env, policy, seed=seed, learning=self.storing,
                                  options=options)  # fmt: skip
             decisions += result.decisions
             for arm in np.flatnonzero(plan.counted[j]):
                 name = names[plan.candidate[j, arm]]
-                returns[name][plan.voter_of_arm[arm]].append(float(result.scores[arm]))
+                returns[name][plan.voter[j, arm]].append(float(result.scores[arm]))
         return Scored(returns, plan.episodes, decisions)

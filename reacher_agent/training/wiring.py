@@ -53,7 +53,8 @@ def make_profiler(
     conditions: EnvConditions | None = None,
 ) -> RewardProfiler:
     """Reward profiling wired to this learner and environment; the profiler sees only
-    functions to copy, load and score parameters. Too few arms for the voters is a RunError."""
+    functions to copy, load and score parameters (with fewer arms than voters, the voters take
+    turns: :func:`voter_turns` says so in the run's records)."""
     p = config.profiling
     lam = p.mix_lambda
     mix_lambda = (
@@ -61,29 +62,26 @@ def make_profiler(
         if isinstance(lam, BetaLambda)
         else MixLambda(fixed=lam)
     )
-    try:
-        return RewardProfiler(
-            p.variant,
-            p.every_episodes,
-            num_arms=env.num_arms,
-            voters=p.voters,
-            eval_episodes=p.eval_episodes,
-            mix_lambda=mix_lambda,
-            rng=rng(config.train.seed, Stream.MIX_LAMBDA),
-            get_params=lambda: learner.profiled(p.scope, p.restore),
-            set_params=learner.load_profiled,
-            from_state_dict=Profiled.from_state_dict,
-            rollouts=CandidateRollouts(
-                env,
-                learner.policy_with,
-                config.train.seed,
-                store=replay,
-                conditions=conditions.round if conditions is not None else None,
-            ),
-            old_margin=p.old_margin,
-        )
-    except ValueError as error:  # the voters' arm count, checked by the profiler
-        raise RunError(f"profiling.voters is {p.voters}: {error}") from None
+    return RewardProfiler(
+        p.variant,
+        p.every_episodes,
+        num_arms=env.num_arms,
+        voters=p.voters,
+        eval_episodes=p.eval_episodes,
+        mix_lambda=mix_lambda,
+        rng=rng(config.train.seed, Stream.MIX_LAMBDA),
+        get_params=lambda: learner.profiled(p.scope, p.restore),
+        set_params=learner.load_profiled,
+        from_state_dict=Profiled.from_state_dict,
+        rollouts=CandidateRollouts(
+            env,
+            learner.policy_with,
+            config.train.seed,
+            store=replay,
+            conditions=conditions.round if conditions is not None else None,
+        ),
+        old_margin=p.old_margin,
+    )
 
 
 def make_final_round(
@@ -110,6 +108,7 @@ def make_final_round(
         # as reacher-eval scores it: the build's defaults for the parameters that vary
         options=config.env.fixed_params if config.env.varying_params else None,
         solved_score=config.train.solved_score,
+        seeded=config.env.kind != "unity",  # a build takes its seed once, at launch
     )
 
 
@@ -229,7 +228,8 @@ def build_run(
         about = getattr(env, "about", None)  # a Unity player: which protocol it speaks
         if about:
             sinks.write({"event": "environment", **about})
-        for message in (note, initialized, *(f"warning: {w}" for w in config.warnings)):
+        turns = voter_turns(config, env.num_arms, profiler)
+        for message in (note, initialized, turns, *(f"warning: {w}" for w in config.warnings)):
             if message is not None:
                 sinks.write({"event": "note", "message": message})
         if point is not None:
@@ -242,6 +242,21 @@ def build_run(
             if sinks is not None:
                 sinks.close()
         raise
+
+
+def voter_turns(config: Config, num_arms: int, profiler: RewardProfiler) -> str | None:
+    """What the run says when its voters take turns (fewer arms than voters), else None."""
+    plan, p = profiler.plan, config.profiling
+    if plan is None or plan.turns == 1:
+        return None
+    arms = f"{num_arms} arm" + ("s" if num_arms > 1 else "")
+    return (
+        f"profiling: {p.voters} voters and {arms}, so the voters take turns ({plan.turns} of "
+        f"them), each voter with its own {p.eval_episodes} rollouts of every candidate as the "
+        f"paper's: {plan.episodes} evaluation episodes a round, every "
+        f"{p.every_episodes} training episodes (fewer profiling.voters or a larger "
+        "profiling.every_episodes make rounds cheaper)"
+    )
 
 
 def train(config: Config, paths: RunPaths, **build: Any) -> TrainSummary:

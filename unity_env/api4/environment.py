@@ -12,10 +12,15 @@ The 0.4 exchange, as ``unityagents`` 0.4.0 (the Python side of ML-Agents 0.4) sp
 - **RESET** carries ``is_training`` (``train_mode``: the build runs at the time scale and
   quality of its own Training Configuration; 0.4 takes no engine settings from Python) and the
   reset parameters, which the academy reads as it resets. It is sent at every episode's start,
-  as every ``unityagents`` user's loop does.
+  as every ``unityagents`` user's loop does. The first one, the answer to the handshake, is
+  answered but its parameters are not applied (0.4's first ``FixedUpdate`` resets with the
+  scene's own): when the run asks for other values than the scene's, a second RESET follows at
+  once, so that the first episode plays under them too.
 - **STEP** carries one ``AgentActionProto`` per agent of the brain, in the order of the last
   message's agents; the answer has one ``AgentInfoProto`` per agent: its stacked observation,
-  reward, ``done``, ``max_step_reached`` (a truncation) and id.
+  reward, ``done``, ``max_step_reached`` (a truncation) and id. An agent that is done has reset
+  already: its observation is its next episode's first. With the Reacher's ``maxStep`` 4000
+  and a decision every 4 physics steps, done comes in the answer to the 1001st STEP.
 - **Close**: the trainer answers with status 400, which the player obeys by quitting.
 
 Agents are numbered in the order the player first lists them (0.4's ids are Unity instance ids,
@@ -86,6 +91,7 @@ class Api4Environment:
         self._infos: dict[str, list] = {name: [] for name in self._specs}
         self._actions: dict[str, np.ndarray] = {}
         self._parameters: dict[str, float] = {}
+        self.resets = 0  # RESETs sent since the handshake
         answer = api4.UnityMessage()
         answer.header.status = 200
         answer.unity_input.rl_initialization_input.seed = seed
@@ -102,6 +108,19 @@ class Api4Environment:
         rl_input = api4.UnityRLInput(command=api4.RESET, is_training=self.train_mode)
         rl_input.environment_parameters.float_parameters.update(self._parameters)
         self._exchange(rl_input)
+        self.resets += 1
+        if self.resets == 1 and self.start_up_ignores_parameters:
+            self._exchange(rl_input)  # the player applies the start-up RESET's none
+            self.resets += 1
+
+    @property
+    def start_up_ignores_parameters(self) -> bool:
+        """Whether the parameters asked for differ from the scene's own, which a 0.4 player
+        plays its first episode under whatever its start-up RESET carried."""
+        return any(
+            np.float32(value) != np.float32(self.reset_parameters[key])
+            for key, value in self._parameters.items()
+        )
 
     def step(self) -> None:
         rl_input = api4.UnityRLInput(command=api4.STEP, is_training=self.train_mode)

@@ -1,32 +1,136 @@
 """The stand-in build as an ML-Agents 0.4 player (``reacher-standin-build --protocol api4``), as
 the 2018 Udacity Reacher is one: the exchange of :mod:`unity_env.api4.environment`, from the
-player's side, over the MuJoCo stand-in."""
+player's side, over the MuJoCo stand-in.
+
+It behaves as ML-Agents 0.4.0's own C# does (``Academy.cs``, ``Batcher.cs``,
+``RpcCommunicator.cs``, ``Agent.cs`` at tag 0.4.0), wherever the trainer could tell:
+
+- **Start-up.** ``Initialize`` makes two calls: the first (the academy, its brains and reset
+  parameters) is made once, without waiting for a server: a player started before the trainer
+  listens fails at once and never retries. The second's answer is the first command; a 400
+  there leaves the player alive (the Batcher reads the missing input outside its ``try``): only
+  a kill ends it.
+- **The start-up RESET's parameters are not applied.** The first ``FixedUpdate`` sees message
+  counter 0 and resets with the scene's own reset parameters (``!firstAcademyReset``); only
+  that RESET's ``is_training`` is read. Later RESETs apply theirs.
+- **A RESET's answer** carries the reward of the one physics step between the command and the
+  reset (never an episode's): the agents act on with their last actions meanwhile.
+- **Episodes.** ``maxStep`` 4000 with a decision every 4 physics steps, the max-step check after
+  the action: done comes in the answer to the 1001st STEP. An agent resets before it reports,
+  so that answer carries the next episode's first observation, the last step's reward and
+  ``max_step_reached``; the agents' actions are zeros until the next STEP.
+- **Actions** go to the agents of the last message by index; fewer than agents throws in the
+  Batcher (the exception is logged, the agents past it keep their actions), more are ignored.
+- **Agent ids** are Unity instance ids: negative, new at every launch.
+- **A reply other than 200** mid-run ends the communicator; the player quits after one more
+  physics step.
+- It writes ``unity-environment.log`` in its working directory, overwritten at each launch, with
+  what it logs (Unity's ``HandleLog``).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import datetime
+import logging
+import random
+import threading
+from pathlib import Path
+
+import grpc
 import numpy as np
 
 from unity_env.api4 import messages as api4
-from unity_env.spec import ACT_DIM, EnvParams
-from unity_env.standin_build import StandinPlayer, log
+from unity_env.spec import ACT_DIM, MAX_DECISIONS, EnvParams
+from unity_env.standin_build import StandinPlayer, StopPressed, log
 
 BRAIN = "ReacherBrain"  # the Udacity build's brain and reset parameters, with their defaults
 RESET_PARAMETERS = {"goal_size": 5.0, "goal_speed": 1.0}
+ENVIRONMENT_LOG = "unity-environment.log"  # Academy.cs: Path.GetFullPath(".") + "/unity-..."
+NOT_CONNECTED = (
+    "UnityAgentsException: The Communicator was unable to connect. Please make sure the "
+    "External process is ready to accept communication with Unity."
+)
 
 
 class Api4Player(StandinPlayer):
-    """The player loop of an ML-Agents 0.4 player (API-4), as the 2018 Udacity Reacher:
-    ``unity_env.api4.environment`` describes the exchange."""
+    """The player loop of an ML-Agents 0.4 player (API-4), as the 2018 Udacity Reacher: the
+    module's docstring lists what it does as 0.4's C# does."""
 
     METHOD = f"/{api4.SERVICE}/Exchange"
     Message = api4.UnityMessage
+    DECISIONS = MAX_DECISIONS + 1  # done in the answer to the 1001st STEP
 
     def __init__(self, port: int, num_arms: int, version: str | None = None) -> None:
         super().__init__(port, num_arms, version or api4.VERSION)
-        self.reset_values = dict(RESET_PARAMETERS)
+        self.reset_values = dict(RESET_PARAMETERS)  # the academy's resetParameters
         self.is_training: bool | None = None
-        # Unity instance ids, in the order the scene lists the agents
-        self.ids = [-(10_000 + 86 * arm) for arm in range(num_arms)]
+        # Unity instance ids, in the order the scene lists the agents: new at every launch
+        self.ids = [-i for i in random.sample(range(1_000, 1_000_000), num_arms)]
+        self.actions = np.zeros((num_arms, ACT_DIM), dtype=np.float32)  # applied every step
+
+    def run(self, connect_timeout: float = 30.0) -> int:
+        channel = grpc.insecure_channel(f"localhost:{self.port}")
+        exchange = channel.unary_unary(
+            self.METHOD,
+            request_serializer=self.Message.SerializeToString,
+            response_deserializer=self.Message.FromString,
+        )
+        try:  # RpcCommunicator.Initialize's first call: once, not waiting for a server
+            reply = exchange(self._initialization_message(), wait_for_ready=False)
+        except grpc.RpcError:
+            log.error(NOT_CONNECTED)
+            return 1
+        self._initialized(reply.unity_input)
+        empty = self.Message()
+        empty.header.status = 200
+        try:
+            first = exchange(empty)
+        except grpc.RpcError:  # the trainer refused it and went (the Batcher's catch)
+            log.error(NOT_CONNECTED)
+            return 1
+        self._write_environment_log()
+        if first.header.status != 200:
+            # Batcher.SendAcademyParameters reads the input a 400 does not carry, outside its
+            # try: the academy never starts, and the player runs on until it is killed
+            log.error("NullReferenceException in Batcher.SendAcademyParameters (status %d)",
+                      first.header.status)  # fmt: skip
+            threading.Event().wait()
+        self._read_mode(first.unity_input.rl_input)
+        # the first FixedUpdate: message counter 0, so the academy resets with the scene's
+        # reset parameters, whatever the start-up RESET carried
+        message = self._agents_message(self._reset())
+        try:
+            while True:
+                try:
+                    reply = exchange(message)
+                except grpc.RpcError as error:
+                    log.info("trainer went away (%s); exiting", error.code())
+                    return 0
+                if reply.header.status != 200:
+                    log.info("trainer closed the connection (status %d): one more physics "
+                             "step, then Application.Quit", reply.header.status)  # fmt: skip
+                    self._physics_step()
+                    return 0
+                message = self._answer(reply.unity_input)
+                if message is None:
+                    return 0
+        except StopPressed:  # the Editor leaving Play mode: RpcCommunicator.Close sends 400
+            log.info("Stop pressed: telling the trainer (status 400)")
+            goodbye = self.Message()
+            goodbye.header.status = 400
+            with contextlib.suppress(grpc.RpcError):
+                exchange(goodbye, timeout=5.0)
+            return 0
+
+    def _write_environment_log(self) -> None:
+        """Academy.cs: ``unity-environment.log`` in the working directory, overwritten, then
+        every message logged (``HandleLog``)."""
+        path = Path(ENVIRONMENT_LOG)
+        path.write_text(f"{datetime.datetime.now()}\n \n")
+        handler = logging.FileHandler(path)
+        handler.setFormatter(logging.Formatter("%(levelname)s\n%(message)s\n"))
+        log.addHandler(handler)
 
     def _initialization_message(self) -> api4.UnityMessage:
         message = api4.UnityMessage()
@@ -44,37 +148,52 @@ class Api4Player(StandinPlayer):
             brain_type=api4.EXTERNAL,
         )
         brain.vector_action_descriptions.extend([""] * ACT_DIM)
-        init.environment_parameters.float_parameters.update(self.reset_values)
+        init.environment_parameters.float_parameters.update(RESET_PARAMETERS)
         return message
 
     def _initialized(self, unity_input) -> None:
         self.seed = int(unity_input.rl_initialization_input.seed)
         log.info("trainer: seed %d", self.seed)
 
-    def _answer(self, unity_input) -> api4.UnityMessage | None:
-        rl_input = unity_input.rl_input
+    def _read_mode(self, rl_input) -> None:
         if self.is_training != rl_input.is_training:
             self.is_training = rl_input.is_training
             log.info("train mode: %s (the Training Configuration's engine settings)",
                      self.is_training)  # fmt: skip
+
+    def _answer(self, unity_input) -> api4.UnityMessage | None:
+        rl_input = unity_input.rl_input
+        self._read_mode(rl_input)
         if rl_input.command == api4.QUIT:
             return None
         if rl_input.command == api4.RESET:
+            reward = self._physics_step()  # between the command and the reset
             for key, value in rl_input.environment_parameters.float_parameters.items():
-                if key in self.reset_values:  # the academy reads the parameters it has
-                    self.reset_values[key] = value
-                    log.info("reset parameter %s = %s", key, value)
-            return self._agents_message(self._reset())
+                self.reset_values[key] = value  # the academy takes every key it is sent
+                log.info("reset parameter %s = %s", key, value)
+            obs, _, _ = self._reset()
+            return self._agents_message((obs, reward, False))
         if rl_input.command == api4.STEP:
             return self._agents_message(*self._step(rl_input))
         log.error("unknown command %d", rl_input.command)
         return None
 
+    def _reset(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        self.actions[:] = 0.0  # Agent.ResetData
+        return super()._reset()
+
     def _parameter_values(self) -> dict[str, float]:
         # what the scene has besides its reset parameters, at the spec's defaults as Unity
         # holds them (float32, as every value a current build receives on its side channel)
         unity = {k: float(np.float32(v)) for k, v in EnvParams().as_dict().items()}
-        return {**unity, **self.reset_values}
+        return {**unity, **{k: v for k, v in self.reset_values.items() if k in unity}}
+
+    def _physics_step(self) -> np.ndarray:
+        """One physics step with the agents' actions; its reward (no episode under way: none)."""
+        try:
+            return self.env.physics_step(self.actions)
+        except RuntimeError:
+            return np.zeros(len(self.ids), dtype=np.float32)
 
     def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> api4.UnityMessage:
         message = api4.UnityMessage()
@@ -89,15 +208,19 @@ class Api4Player(StandinPlayer):
         return message
 
     def _step(self, rl_input) -> list[tuple[np.ndarray, np.ndarray, bool]]:
-        actions = np.zeros((len(self.ids), ACT_DIM), dtype=np.float32)
-        received = [list(a.vector_actions) for a in rl_input.agent_actions[BRAIN].value]
-        if received:  # in the order of the infos sent
-            actions[: len(received)] = np.array(received, dtype=np.float32)
-        step = self.env.step(actions)
+        received = rl_input.agent_actions[BRAIN].value
+        if len(received):  # Batcher: by index, one per agent of the last message
+            for arm in range(len(self.ids)):
+                if arm >= len(received):
+                    log.error("ArgumentOutOfRangeException in Batcher.SendBatchedMessageHelper: "
+                              "%d actions for %d agents", len(received), len(self.ids))  # fmt: skip
+                    break
+                self.actions[arm] = received[arm].vector_actions
+        step = self.env.step(self.actions)
         self.obs = step.obs
         if not step.truncated.any():
             return [(step.obs, step.reward, False)]
-        # Max step: each arm resets first (its next episode's goal), then reports done with
+        # Max step: each agent resets first (its next episode's goal), then reports done with
         # the step's reward and its new episode's first observation.
         obs, _, _ = self._reset()
         return [(obs, step.reward, True)]

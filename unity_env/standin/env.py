@@ -9,7 +9,9 @@ takes actions between decisions), repeated for 4 physics steps of 0.02 s:
 3. the physics step; angular speeds are capped (``Rigidbody.maxAngularVelocity``);
 4. +0.01 if the hand overlaps the goal (``OnTriggerStay``).
 
-Then the observation is read. After 1000 decisions every arm is truncated (max step).
+Then the observation is read. After 1000 decisions every arm is truncated (max step); an
+ML-Agents 0.4 player's episode has 1001 (``max_decisions``: its max-step check comes after the
+action, so the 1001st decision's answer carries the end).
 """
 
 from __future__ import annotations
@@ -80,6 +82,8 @@ class StandinReacher:
             Unity 2018 builds (the default), 50 in current Unity.
         goal_height: height of the goal's circle relative to the root: -1 in the Udacity
             build (the default), 0 in current ML-Agents builds.
+        max_decisions: decisions in an episode: 1000 for a current build (MaxStep 4000), 1001
+            as an ML-Agents 0.4 player plays the same MaxStep.
         **env_params: the build's environment parameters (see :class:`EnvParams`).
     """
 
@@ -94,10 +98,14 @@ class StandinReacher:
         *,
         max_angular_speed: float = DEFAULT_MAX_ANGULAR_SPEED,
         goal_height: float = DEFAULT_GOAL_HEIGHT,
+        max_decisions: int = MAX_DECISIONS,
         **env_params: float,
     ) -> None:
         if max_angular_speed <= 0:
             raise ValueError(f"max_angular_speed must be > 0, got {max_angular_speed}")
+        if max_decisions < 1:
+            raise ValueError(f"max_decisions must be >= 1, got {max_decisions}")
+        self.max_decisions = int(max_decisions)
         self.params = EnvParams().updated(env_params)
         self.max_angular_speed = float(max_angular_speed)
         self.goal_height = float(goal_height)
@@ -211,7 +219,7 @@ class StandinReacher:
             self._episode_over = True
             raise SimulationUnstable(self._unstable_message())
         self._decision += 1
-        self._episode_over = self._decision >= MAX_DECISIONS
+        self._episode_over = self._decision >= self.max_decisions
         n = self.num_arms
         return ArmStep(
             obs=self._observe(physics_step=first + DECISION_PERIOD - 1),
@@ -219,6 +227,26 @@ class StandinReacher:
             terminated=np.zeros(n, dtype=bool),  # Reacher never terminates
             truncated=np.ones(n, dtype=bool) if self._episode_over else np.zeros(n, dtype=bool),
         )
+
+    def physics_step(self, actions: np.ndarray) -> np.ndarray:
+        """One physics step (not a decision) with ``actions`` ``[n_arms, 4]``, and its reward
+        ``[n_arms]``: what a Unity player simulates between the command it received and the
+        reset that command asks for (ML-Agents 0.4 answers a RESET with that step's reward).
+        It ends the episode: a reset must follow."""
+        if self._episode_over:
+            raise RuntimeError("the episode is over (or never started): call reset() first")
+        actions = check_actions(actions, self.agent_ids, ACT_DIM)
+        np.minimum(np.maximum(actions, -1.0, out=self._actions), 1.0, out=self._actions)
+        np.multiply(self._actions.reshape(-1, 2, 2), TORQUE_SCALE, out=self._torques)
+        mujoco.mj_step2(self.model, self.data)
+        self._qvel *= self._drag_factor
+        mujoco.mj_step1(self.model, self.data)
+        if np.abs(self._link_angvel, out=self._abs_angvel).max() > self._cap_component:
+            self._cap_angular_speed()
+        offset = self._hand_pos - self._goal_world[self._decision * DECISION_PERIOD + 1]
+        inside = np.einsum("ni,ni->n", offset, offset) < self._hit_radius_sq
+        self._episode_over = True
+        return _REWARD_TABLE[inside.astype(np.int64)]
 
     def _unstable_message(self) -> str:
         """What blew up, from MuJoCo's warning: which arm, and in what."""
@@ -245,7 +273,8 @@ class StandinReacher:
     def _start_goals(self) -> None:
         """Draw each arm's goal angle and speed (OnEpisodeBegin) and lay out the goal's path for
         the whole episode, one row per physics step."""
-        n, steps = self.num_arms, MAX_DECISIONS * DECISION_PERIOD
+        # one physics step more than the episode's: where physics_step() may take the goal
+        n, steps = self.num_arms, self.max_decisions * DECISION_PERIOD + 1
         p = self.params
         degree0 = self._rng.integers(0, 360, size=n)  # Random.Range(0, 360): an int
         speed = (self._rng.uniform(-1.0, 1.0, size=n) * p.goal_speed).astype(np.float32)
