@@ -51,6 +51,9 @@ class DDPGConfig(Section):
     actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
     # the critics' hidden layers
     critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
+    # a LayerNorm before each hidden ReLU of actor and critics (Ba et al. 2016), as BRO and SimBa
+    # use to keep high update ratios stable
+    layer_norm: bool = False
     actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
     critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
     gamma: UnitInterval = 0.99  # the discount
@@ -63,6 +66,12 @@ class DDPGConfig(Section):
     learning_starts: NonNegativeInt = 20_000
     update_every: PositiveInt = 4  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
+    # While the last training episode scored below early_score, update rounds come every
+    # early_update_every decisions instead (more updates while the policy is poor, fewer once
+    # it is good: the update-to-data schedules of high-UTD methods, e.g. RLPD, DroQ, keep the
+    # budget where learning is fastest); null: update_every throughout
+    early_update_every: PositiveInt | None = None
+    early_score: float = 30.0
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
     # per arm, never across an episode's end (1: one-step targets, the papers')
     n_step: PositiveInt = 3

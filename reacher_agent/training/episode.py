@@ -39,19 +39,23 @@ if TYPE_CHECKING:  # for the annotations only
 
 class UpdateSchedule(NamedTuple):
     """``gradient_steps`` updates every ``every`` decisions, once the replay holds
-    ``learning_starts`` transitions."""
+    ``learning_starts`` transitions; every ``early_every`` decisions instead while the policy
+    is poor (its last training episode scored below ``early_score``), if that is set."""
 
     every: int
     gradient_steps: int
     learning_starts: int
     batch_size: int
+    early_every: int | None = None
+    early_score: float = 30.0
 
     def started(self, replay_size: int) -> bool:
         """Whether learning has begun (before, the policy warms up with random actions)."""
         return replay_size >= self.learning_starts
 
-    def updates_due(self, decisions_done: int, replay_size: int) -> int:
-        if replay_size == 0 or not self.started(replay_size) or decisions_done % self.every:
+    def updates_due(self, decisions_done: int, replay_size: int, poor: bool = True) -> int:
+        every = self.early_every if poor and self.early_every is not None else self.every
+        if replay_size == 0 or not self.started(replay_size) or decisions_done % every:
             return 0
         return self.gradient_steps
 
@@ -83,6 +87,7 @@ class StoreAndLearn:
     rng: np.random.Generator
     threads: ThreadGovernor | None = None
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
+    poor: bool = True  # the last training episode scored below the schedule's early_score
 
     @property
     def warming_up(self) -> bool:
@@ -98,6 +103,11 @@ class StoreAndLearn:
         """A new episode begins: what the replay holds of every arm's last one has ended."""
         self.replay.end_episodes()
 
+    def episode_scored(self, score: float) -> None:
+        """A training episode ended with this mean score over the arms (the schedule's early
+        updates last while it is below ``early_score``)."""
+        self.poor = score < self.schedule.early_score
+
     def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
         return self.learn(self.store(obs, actions, step))
 
@@ -106,7 +116,7 @@ class StoreAndLearn:
         _store(self.replay, obs, actions, step)
         self.learner.observe(step.obs)
         self.decisions_done += 1
-        return self.schedule.updates_due(self.decisions_done, len(self.replay))
+        return self.schedule.updates_due(self.decisions_done, len(self.replay), self.poor)
 
     def learn(self, due: int) -> list[dict]:
         """Make ``due`` updates; their losses."""
@@ -120,11 +130,13 @@ class StoreAndLearn:
         return losses
 
     def state_dict(self) -> dict[str, Any]:
-        return {"rng": self.rng.bit_generator.state, "decisions_done": self.decisions_done}
+        return {"rng": self.rng.bit_generator.state, "decisions_done": self.decisions_done,
+                "poor": self.poor}  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.rng.bit_generator.state = state["rng"]
         self.decisions_done = int(state["decisions_done"])
+        self.poor = bool(state.get("poor", True))  # checkpoints before the early schedule
 
 
 def _store(replay: ReplayBuffer, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> None:

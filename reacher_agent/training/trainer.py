@@ -201,6 +201,7 @@ class Trainer:
         self.progress.decisions += result.decisions
         self.progress.wall_time += episode_time
         trailing = self._report_episode(result, episode_time, params)
+        self.learning.episode_scored(float(result.scores.mean()))
         self._check_solved(trailing)
         if self.conditions is not None:
             for lesson in self.conditions.observe(episode, float(result.scores.mean())):

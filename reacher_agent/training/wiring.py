@@ -173,7 +173,8 @@ def build_run(
             rng(seed, Stream.WARMUP),
         )
         replay = ReplayBuffer(d.buffer_size, env.obs_dim, env.act_dim, d.n_step, d.gamma)
-        schedule = UpdateSchedule(d.update_every, d.gradient_steps, d.learning_starts, d.batch_size)
+        schedule = UpdateSchedule(d.update_every, d.gradient_steps, d.learning_starts,
+                                  d.batch_size, d.early_update_every, d.early_score)  # fmt: skip
         learning = StoreAndLearn(learner, replay, schedule, rng(seed, Stream.REPLAY), threads)
         conditions = None
         if config.env.varying_params:
