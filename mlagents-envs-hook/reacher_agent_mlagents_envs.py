@@ -2,7 +2,7 @@
 
 Why this exists: mlagents-envs 0.28's generated protobuf modules fail on the protobuf this
 project installs ("Descriptors cannot be created directly") unless ``unity_env`` has put its
-rebuilding import hook in front of them (``unity_env/mlagents_protobuf.py``). A user's script
+rebuilding import hook in front of them (``unity_env/wire/api1.py``). A user's script
 that imports ``mlagents_envs`` first would fail. The package's ``.pth`` file (both files are
 in the repository's ``mlagents-envs-hook/`` folder; the wheel and the editable install alike
 put them into site-packages) runs :func:`install` at interpreter start-up. That only puts the tiny
@@ -22,7 +22,7 @@ class _ImportUnityEnvFirst:
         if fullname != "mlagents_envs":
             return None
         sys.meta_path.remove(cls)
-        import unity_env  # noqa: F401  (installs unity_env.mlagents_protobuf's hook)
+        import unity_env  # noqa: F401  (installs unity_env.wire.api1's hook)
 
         return None  # mlagents_envs itself is found the normal way
 

@@ -4,7 +4,7 @@ Twenty updates of the default learner (or TD3) on a seeded replay buffer, then 2
 the stand-in's 20 arms acting with that learner plus seeded noise. It prints the hash of the
 learner's parameters and of the environment's observations and rewards. Run it on two CPUs, or
 on an emulated one of another vendor or generation (scripts/cpu_paths_check.sh), and compare.
-The code paths are ``train.reproducibility``'s (reacher_agent.training.cpu_paths); an MKL_CBWR or
+The code paths are ``train.reproducibility``'s (reacher_agent.host.cpu_paths); an MKL_CBWR or
 ATEN_CPU_CAPABILITY set in the environment is kept under ``machine``.
 
     python scripts/cpu_paths_probe.py [ddpg|td3] [machine|every_cpu]
@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import sys
 
-from reacher_agent.training import cpu_paths
+from reacher_agent.host import cpu_paths
 
 cpu_paths.choose(sys.argv[2] if len(sys.argv) > 2 else "machine")  # before torch loads
 

@@ -1,4 +1,4 @@
-"""Write unity_env/api4/communicator_objects.txtpb: ML-Agents 0.4's protocol definitions, read
+"""Write unity_env/wire/api4_communicator_objects.txtpb: ML-Agents 0.4's protocol definitions, read
 from the generated modules of ``unityagents`` 0.4.0 (the Python side of ML-Agents 0.4.0b).
 
 Why the definitions are vendored rather than installed: ``unityagents`` 0.4.0 pins TensorFlow 1.7
@@ -20,9 +20,11 @@ from pathlib import Path
 
 from google.protobuf import descriptor_pb2, text_format
 
-from unity_env.mlagents_protobuf import serialized_descriptor
+from unity_env.wire.api1 import serialized_descriptor
 
-TARGET = Path(__file__).resolve().parents[1] / "unity_env" / "api4" / "communicator_objects.txtpb"
+TARGET = (
+    Path(__file__).resolve().parents[1] / "unity_env" / "wire" / "api4_communicator_objects.txtpb"
+)
 HEADER = """\
 # ML-Agents 0.4 (communication version "API-4"): the communicator_objects/*.proto files of
 # ML-Agents 0.4.0b, as the FileDescriptorSet protoc makes of them, in protobuf's text format.

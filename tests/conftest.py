@@ -1,10 +1,10 @@
 """Shared by every test module. The suite is a program as the console scripts are: it chooses
 the code paths before torch loads (each CPU's fastest, ``train.reproducibility: machine``), and
 imports ``unity_env`` first, so that mlagents-envs' protobuf modules are rebuilt for the
-installed protobuf (unity_env.mlagents_protobuf) whatever a test imports first. The header
+installed protobuf (unity_env.wire.api1) whatever a test imports first. The header
 names the CPU and its paths, so that a failure report says where it came from."""
 
-from reacher_agent.training import cpu_paths
+from reacher_agent.host import cpu_paths
 
 cpu_paths.choose("machine")
 

@@ -133,17 +133,17 @@ def dying_build(tmp_path, after_steps):
     script.write_text(
         f"#!{sys.executable}\n"
         "import os, sys\n"
-        "from unity_env import standin_build\n"
+        "from unity_env.player_side import api1, cli\n"
         f"if not os.path.exists({str(marker)!r}):\n"
         f"    open({str(marker)!r}, 'w').close()\n"
-        "    step, steps = standin_build.StandinPlayer._step, [0]\n"
+        "    step, steps = api1.Api1Player._step, [0]\n"
         "    def dying(self, rl_input):\n"
         "        steps[0] += 1\n"
         f"        if steps[0] > {after_steps}:\n"
         "            os._exit(1)\n"
         "        return step(self, rl_input)\n"
-        "    standin_build.StandinPlayer._step = dying\n"
-        "sys.exit(standin_build.main())\n"
+        "    api1.Api1Player._step = dying\n"
+        "sys.exit(cli.main())\n"
     )
     script.chmod(0o755)
     return script

@@ -13,12 +13,12 @@ from helpers import BIN
 from mlagents_envs.communicator_objects.agent_info_pb2 import AgentInfoProto as CurrentInfo
 from ports import free_port
 
-from unity_env.api4 import messages as api4
-from unity_env.arms import UnityBuildError
+from unity_env.errors import UnityBuildError
+from unity_env.player_side.cli import install
 from unity_env.spec import MAX_DECISIONS
 from unity_env.standin import StandinReacher
-from unity_env.standin_build import install
-from unity_env.unity import UnityReacher
+from unity_env.trainer_side.unity import UnityReacher
+from unity_env.wire import api4
 
 DECISIONS = MAX_DECISIONS + 1  # an ML-Agents 0.4 player's episode
 
@@ -91,9 +91,9 @@ def shuffling_build(tmp_path):
         f"#!{sys.executable}\n"
         "import sys\n"
         "import numpy as np\n"
-        "from unity_env import standin_build\n"
-        "from unity_env.api4 import messages as api4\n"
-        "from unity_env.api4.player import Api4Player as P\n"
+        "from unity_env.player_side import api1, cli\n"
+        "from unity_env.wire import api4\n"
+        "from unity_env.player_side.api4 import Api4Player as P\n"
         "rng = np.random.default_rng(5)\n"
         "message, step = P._agents_message, P._step\n"
         "def shuffled(self, *groups):\n"
@@ -114,7 +114,7 @@ def shuffling_build(tmp_path):
         "        fixed.agent_actions['ReacherBrain'].value.add(vector_actions=row)\n"
         "    return step(self, fixed)\n"
         "P._agents_message, P._step = shuffled, in_order\n"
-        "sys.exit(standin_build.main([*sys.argv[1:], '--protocol', 'api4']))\n"
+        "sys.exit(cli.main([*sys.argv[1:], '--protocol', 'api4']))\n"
     )
     script.chmod(0o755)
     return script
@@ -234,9 +234,9 @@ def recording_build(tmp_path):
     script.write_text(
         f"#!{sys.executable}\n"
         "import json, os, sys\n"
-        "from unity_env import standin_build\n"
-        "from unity_env.api4 import messages as api4\n"
-        "from unity_env.api4.player import Api4Player as P\n"
+        "from unity_env.player_side import api1, cli\n"
+        "from unity_env.wire import api4\n"
+        "from unity_env.player_side.api4 import Api4Player as P\n"
         "out = open(os.environ['RECORD_TO'], 'a')\n"
         "answer = P._answer\n"
         "def recorded(self, unity_input):\n"
@@ -249,7 +249,7 @@ def recording_build(tmp_path):
         "    out.flush()\n"
         "    return message\n"
         "P._answer = recorded\n"
-        "sys.exit(standin_build.main([*sys.argv[1:], '--protocol', 'api4']))\n"
+        "sys.exit(cli.main([*sys.argv[1:], '--protocol', 'api4']))\n"
     )
     script.chmod(0o755)
     return script

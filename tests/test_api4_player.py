@@ -1,7 +1,7 @@
 """The stand-in build as an ML-Agents 0.4 player (``reacher-standin-build --protocol api4``)
 behaves as 0.4.0's C# does (``Academy.cs``, ``Batcher.cs``, ``RpcCommunicator.cs``,
 ``Agent.cs``), so that the tests of the trainer hold it to a real Udacity player: driven here
-message by message through the trainer's own port (:class:`unity_env.player_port.PlayerPort`).
+message by message through the trainer's own port (:class:`unity_env.trainer_side.port.PlayerPort`).
 """
 
 import subprocess
@@ -12,9 +12,9 @@ import pytest
 from helpers import BIN
 from ports import free_port
 
-from unity_env.api4 import messages as api4
-from unity_env.api4.player import ENVIRONMENT_LOG
-from unity_env.player_port import PlayerPort
+from unity_env.player_side.api4 import ENVIRONMENT_LOG
+from unity_env.trainer_side.port import PlayerPort
+from unity_env.wire import api4
 
 BRAIN = "ReacherBrain"
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from reacher_agent.ddpg.replay import ReplayBuffer
-from reacher_agent.training import checkpoint as ckpt
+from reacher_agent.run import checkpoint as ckpt
 
 
 def state(episode):

@@ -7,9 +7,9 @@ from helpers import curve, records, train
 from ports import free_port
 
 from reacher_agent.config import build_config
+from reacher_agent.run.folder import RunError
 from reacher_agent.training.conditions import EnvConditions, draw
-from reacher_agent.training.folder import RunError
-from unity_env.standin_build import install
+from unity_env.player_side.cli import install
 
 BEHAVIOR = "Reacher?team=0"
 

@@ -10,9 +10,9 @@ import pytest
 
 from reacher_agent.cli import reproducibility_of
 from reacher_agent.config import ConfigError, build_config
-from reacher_agent.training import cpu_paths
-from reacher_agent.training.cpu_paths import MKLBranch
-from reacher_agent.training.threads import govern_threads
+from reacher_agent.host import cpu_paths
+from reacher_agent.host.cpu_paths import MKLBranch
+from reacher_agent.host.threads import govern_threads
 
 
 def fresh(code: str, **env: str) -> dict:
@@ -29,12 +29,12 @@ def test_importing_the_package_changes_nothing_in_the_process():
     code = """
 import json, os, sys
 before = dict(os.environ)
-import reacher_agent, reacher_agent.training.cpu_paths, reacher_agent.cli.train
+import reacher_agent, reacher_agent.host.cpu_paths, reacher_agent.cli.train
 import reacher_agent.sweeps.scheduler
 light = "torch" not in sys.modules  # the commands' parsers: no torch
 import torch
 threads, capability = torch.get_num_threads(), torch.backends.cpu.get_cpu_capability()
-import reacher_agent.training.wiring, reacher_agent.deploy.policies
+import reacher_agent.run.wiring, reacher_agent.deploy.policies
 import reacher_agent.metrics.rerun_sink
 changed = {k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k)}
 print(json.dumps({"changed": sorted(changed), "light": light,
@@ -46,7 +46,7 @@ print(json.dumps({"changed": sorted(changed), "light": light,
 
 DESCRIBE = """
 import json, sys
-from reacher_agent.training import cpu_paths
+from reacher_agent.host import cpu_paths
 chose = cpu_paths.choose(sys.argv[1] if len(sys.argv) > 1 else "{choice}")
 import torch
 print(json.dumps({{**cpu_paths.describe("{choice}"), "chose": chose,
@@ -73,7 +73,7 @@ def test_a_choice_made_after_torch_loaded_is_refused_and_says_how_to_fix_it():
     code = """
 import json
 import torch
-from reacher_agent.training import cpu_paths
+from reacher_agent.host import cpu_paths
 print(json.dumps({"chose": cpu_paths.choose("every_cpu"), "why": cpu_paths.mismatch("every_cpu")}))
 """
     got = fresh(code)
@@ -130,7 +130,7 @@ def test_the_thread_count_adapts_only_where_it_cannot_change_the_curve(
 ):
     import torch
 
-    from reacher_agent.training import threads as module
+    from reacher_agent.host import threads as module
 
     def probe(config, counts):  # what the run's networks do at each count, here given
         assert measured is not None, "measured only without MKL's strict mode, under machine"

@@ -55,11 +55,9 @@ def test_every_generated_block_is_what_its_source_gives_today(monkeypatch):
         cog = Cog()
         cog.options.check = True
         cog.options.verbosity = 0
-        if cog.main(["cog", "--check", "-I", "benchmarks", str(page)]) != 0:
+        if cog.main(["cog", "--check", "-I", str(ROOT), str(page)]) != 0:
             stale.append(page.relative_to(ROOT).as_posix())
-    assert stale == [], (
-        f"stale: {stale}; regenerate with .venv/bin/cog -r -I benchmarks {' '.join(stale)}"
-    )
+    assert stale == [], f"stale: {stale}; regenerate with .venv/bin/cog -r -I . {' '.join(stale)}"
 
 
 def test_the_readmes_picture_is_what_its_command_draws_from_the_records(tmp_path):
@@ -72,14 +70,14 @@ def test_the_readmes_picture_is_what_its_command_draws_from_the_records(tmp_path
     import numpy as np
     from PIL import Image
 
-    caption = re.search(r"by `(python benchmarks/plot_curves\.py[^`]*)`", ROOT.joinpath(
+    caption = re.search(r"by `(python -m benchmarks\.report\.plot_curves[^`]*)`", ROOT.joinpath(
         "README.md").read_text(), flags=re.S)  # fmt: skip
     assert caption is not None, "the README's picture names the command that draws it"
     args = shlex.split(caption.group(1).replace("\n", " "))
     out = args.index("--out") + 1
     picture, args[out] = ROOT / args[out], str(tmp_path / "curve.png")
-    runs = [x for a in args[2:] for x in (sorted(glob.glob(a, root_dir=ROOT)) if "*" in a else [a])]
-    result = subprocess.run([sys.executable, args[1], *runs], cwd=ROOT, capture_output=True,
+    runs = [x for a in args[3:] for x in (sorted(glob.glob(a, root_dir=ROOT)) if "*" in a else [a])]
+    result = subprocess.run([sys.executable, *args[1:3], *runs], cwd=ROOT, capture_output=True,
                             text=True)  # fmt: skip
     assert result.returncode == 0, result.stderr
     drawn, committed = (np.asarray(Image.open(p).convert("RGB")) for p in (tmp_path / "curve.png",

@@ -14,7 +14,7 @@ import pytest
 from helpers import BIN, FAST, SINKS_OFF
 from ports import free_port, is_free
 
-from unity_env.player_port import BUILD_PORT, EDITOR_PORT
+from unity_env.trainer_side.port import BUILD_PORT, EDITOR_PORT
 
 TRAIN = [*FAST, *SINKS_OFF, "--set", "ddpg.learning_starts=2000"]
 
@@ -107,7 +107,7 @@ def test_the_editor_prompt_comes_before_the_learner_loads(tmp_path):
     # what makes it answer at once: torch (seconds) is not loaded when it says press Play
     code = (
         "import sys\n"
-        "import unity_env.player_port as port\n"
+        "import unity_env.trainer_side.port as port\n"
         "def told(message):\n"
         "    print(message, 'torch loaded:', 'torch' in sys.modules, file=sys.stderr)\n"
         "    sys.exit(0)\n"

@@ -7,11 +7,12 @@ import pytest
 
 from reacher_agent.ddpg.replay import ReplayBuffer
 from reacher_agent.training.episode import StoreAndLearn, StoreOnly, UpdateSchedule, run_episode
-from unity_env.arms import ArmStep, EnvironmentCrashed
-from unity_env.multi import InProcess, MultiArmsEnv
+from unity_env.arms import ArmStep, StepsAtOnce
+from unity_env.errors import EnvironmentCrashed
+from unity_env.trainer_side.multi import InProcess, MultiArmsEnv
 
 
-class CountingEnv:
+class CountingEnv(StepsAtOnce):
     """Test double: 3 arms, 2-d observations that count the decisions; ends after 5."""
 
     behavior_name = "Counting?team=0"
@@ -47,21 +48,19 @@ class ConstantPolicy:
         return np.full((len(obs), 1), 0.5, dtype=np.float32)
 
 
-class Ticks:
-    threads = 1
-    count = 0
-    updating_now = False
-    rounds = 0
+class Rounds:
+    """What the composition root wraps each round of updates in (the thread governor's
+    ``round``): counts the rounds and the updates made inside them."""
 
-    def tick(self):
-        assert not self.updating_now  # after the round, outside it
-        self.count += 1
+    def __init__(self, learner):
+        self.learner, self.rounds, self.updates_inside = learner, 0, 0
 
     @contextlib.contextmanager
-    def updating(self):
-        self.updating_now, self.rounds = True, self.rounds + 1
+    def __call__(self):
+        before = len(self.learner.batches)
         yield
-        self.updating_now = False
+        self.rounds += 1
+        self.updates_inside += len(self.learner.batches) - before
 
 
 class RecordingLearner:
@@ -102,7 +101,7 @@ def test_episode_with_learning_stores_every_arm_and_updates_on_schedule():
         replay,
         UpdateSchedule(every=2, gradient_steps=1, learning_starts=6, batch_size=4),
         np.random.default_rng(0),
-        threads=(ticks := Ticks()),
+        around_updates=(rounds := Rounds(learner)),
     )
     result = run_episode(env, ConstantPolicy(), seed=0, learning=learning)
     assert len(replay) == 15  # 5 decisions x 3 arms
@@ -114,7 +113,7 @@ def test_episode_with_learning_stores_every_arm_and_updates_on_schedule():
     assert all(len(b.obs) == 4 for b in learner.batches)
     assert len(learner.seen) == 5 and learning.decisions_done == 5
     assert result.losses == {"critic_loss": 1.0, "q": 2.0}
-    assert ticks.count == ticks.rounds == 2  # the updates inside it, told after each round
+    assert rounds.rounds == rounds.updates_inside == 2  # each round of updates inside it
     assert result.learn_time > 0
 
 

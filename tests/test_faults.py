@@ -17,7 +17,7 @@ import torch
 from helpers import BIN, FAST, SINKS_OFF, records
 from ports import free_port
 
-from reacher_agent.training.checkpoint import list_checkpoints, load_checkpoint
+from reacher_agent.run.checkpoint import list_checkpoints, load_checkpoint
 
 # a 4-arm build; the fault comes at decision 300 of the first episode of a faulty launch
 AT = 300
@@ -35,19 +35,19 @@ def faulty_build(tmp_path: Path, fault: str, launches: str = "launch == 1") -> P
         f"#!{sys.executable}\n"
         "import os, sys\n"
         "import numpy as np\n"
-        "from unity_env import standin_build\n"
+        "from unity_env.player_side import api1, cli\n"
         f"counter = {str(counter)!r}\n"
         "launch = int(open(counter).read()) + 1 if os.path.exists(counter) else 1\n"
         "open(counter, 'w').write(str(launch))\n"
         f"if {launches}:\n"
-        "    step, steps = standin_build.StandinPlayer._step, [0]\n"
+        "    step, steps = api1.Api1Player._step, [0]\n"
         "    def faulty(self, rl_input):\n"
         "        steps[0] += 1\n"
         f"        if steps[0] < {AT}:\n"
         "            return step(self, rl_input)\n"
         f"{body}\n"
-        "    standin_build.StandinPlayer._step = faulty\n"
-        "sys.exit(standin_build.main([*sys.argv[1:], '--num-arms', '4']))\n"
+        "    api1.Api1Player._step = faulty\n"
+        "sys.exit(cli.main([*sys.argv[1:], '--num-arms', '4']))\n"
     )
     script.chmod(0o755)
     return script
@@ -58,8 +58,8 @@ def heal(build: Path) -> None:
     build.write_text(
         f"#!{sys.executable}\n"
         "import sys\n"
-        "from unity_env import standin_build\n"
-        "sys.exit(standin_build.main([*sys.argv[1:], '--num-arms', '4']))\n"
+        "from unity_env.player_side import api1, cli\n"
+        "sys.exit(cli.main([*sys.argv[1:], '--num-arms', '4']))\n"
     )
 
 
@@ -140,9 +140,9 @@ def test_a_build_that_comes_back_as_another_stops_naming_both(tmp_path):
     # its first launch dies mid-episode; the one that comes back has another behavior
     build = faulty_build(tmp_path, "os._exit(1)", launches="launch == 1")
     text = build.read_text().replace(
-        "sys.exit(standin_build.main(",
-        "if launch > 1:\n    standin_build.BEHAVIOR_NAME = 'Other?team=0'\n"
-        "sys.exit(standin_build.main(",
+        "sys.exit(cli.main(",
+        "if launch > 1:\n    api1.BEHAVIOR_NAME = 'Other?team=0'\n"
+        "sys.exit(cli.main(",
     )  # fmt: skip
     build.write_text(text)
     result = train(tmp_path, build, "--episodes", "2")
@@ -178,14 +178,14 @@ def test_a_build_that_comes_back_without_agents_stops(tmp_path):
     # the launch that replaces it has no agents at all
     build = faulty_build(tmp_path, "return []")
     text = build.read_text().replace(
-        "sys.exit(standin_build.main(",
+        "sys.exit(cli.main(",
         "if launch > 1:\n"
-        "    init = standin_build.StandinPlayer.__init__\n"
+        "    init = api1.Api1Player.__init__\n"
         "    def no_agents(self, *args):\n"
         "        init(self, *args)\n"
         "        self.ids = []\n"
-        "    standin_build.StandinPlayer.__init__ = no_agents\n"
-        "sys.exit(standin_build.main(",
+        "    api1.Api1Player.__init__ = no_agents\n"
+        "sys.exit(cli.main(",
     )  # fmt: skip
     build.write_text(text)
     result = train(tmp_path, build, "--episodes", "2")
@@ -247,7 +247,7 @@ def test_an_unexpected_error_says_where_to_report_it_and_keeps_its_traceback(tmp
 def test_find_bad_values_names_the_agent_and_the_element(value):
     from mlagents_envs.communicator_objects.unity_rl_output_pb2 import UnityRLOutputProto
 
-    from unity_env.mlagents_client import find_bad_values
+    from unity_env.trainer_side.api1 import find_bad_values
 
     output = UnityRLOutputProto()
     infos = output.agentInfos["Reacher?team=0"].value

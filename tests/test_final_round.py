@@ -18,7 +18,7 @@ from reacher_agent.config import DDPGConfig
 from reacher_agent.ddpg import Learner
 from reacher_agent.deploy.final_round import FINAL_SEED, FinalRound
 from reacher_agent.deploy.onnx_model import export_policy
-from reacher_agent.training.folder import RunPaths
+from reacher_agent.run.folder import RunPaths
 from unity_env import make_env
 from unity_env.spec import OBS_SCALE
 

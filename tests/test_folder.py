@@ -1,11 +1,11 @@
-"""A run's folder (reacher_agent.training.folder): its layout, the checkpoints and kept models
+"""A run's folder (reacher_agent.run.folder): its layout, the checkpoints and kept models
 found in it, its lock, and what --resume and --force do with what it holds."""
 
 import os
 
 import pytest
 
-from reacher_agent.training.folder import (
+from reacher_agent.run.folder import (
     RunError,
     RunLock,
     RunPaths,

@@ -3,7 +3,7 @@
 import torch
 from helpers import records, train
 
-from reacher_agent.training.checkpoint import load_checkpoint
+from reacher_agent.run.checkpoint import load_checkpoint
 
 NETWORKS = ("normalizer", "actor", "critics", "target_actor", "target_critics")
 NO_UPDATES = ["--set", "ddpg.learning_starts=1000000"]  # an episode that learns nothing

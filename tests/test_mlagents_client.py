@@ -1,5 +1,5 @@
-"""mlagents-envs 0.28.0 on a current protobuf (unity_env.mlagents_protobuf), and the two parts
-of UnityEnvironment that unity_env.mlagents_client replaces, checked against the pinned version's
+"""mlagents-envs 0.28.0 on a current protobuf (unity_env.wire.api1), and the two parts
+of UnityEnvironment that unity_env.trainer_side.api1 replaces, checked against the pinned version's
 own code."""
 
 import importlib.util
@@ -18,8 +18,8 @@ from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessagePro
 from mlagents_envs.environment import UnityEnvironment
 from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
 
-from unity_env import mlagents_protobuf
-from unity_env.mlagents_client import ReacherUnityEnvironment
+from unity_env.trainer_side.api1 import ReacherUnityEnvironment
+from unity_env.wire import api1 as mlagents_protobuf
 
 PB2 = Path(mlagents_envs.__file__).parent / "communicator_objects"
 

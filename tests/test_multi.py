@@ -10,10 +10,11 @@ from helpers import BIN
 from ports import free_port
 
 from reacher_agent.metrics.jsonl import read_records
-from unity_env.arms import ArmStep, EnvironmentCrashed
-from unity_env.multi import InProcess, InSubprocess, MultiArmsEnv, env_seed
+from unity_env.arms import ArmStep
+from unity_env.errors import EnvironmentCrashed
+from unity_env.player_side.cli import install
 from unity_env.standin import StandinReacher
-from unity_env.standin_build import install
+from unity_env.trainer_side.multi import InProcess, InSubprocess, MultiArmsEnv, env_seed
 
 
 def test_the_arms_of_all_environments_in_one_batch_env_0_as_if_alone():

@@ -24,7 +24,7 @@ from reacher_agent.deploy.onnx_model import (
     export_policy,
     learner_from_state,
 )
-from reacher_agent.training.folder import model_file_name
+from reacher_agent.run.folder import model_file_name
 from unity_env.spec import OBS_SCALE
 from unity_env.standin import StandinReacher
 

@@ -1,4 +1,4 @@
-"""The trainer's port (unity_env.player_port): both protocols answered on one port, the first
+"""The trainer's port (unity_env.trainer_side.port): both protocols answered on one port, the first
 message naming the protocol and version, a player that goes away heard of at once, loopback
 only, and a port left open never keeping the process from exiting."""
 
@@ -17,8 +17,7 @@ from mlagents_envs.exception import (
 )
 from ports import free_port
 
-from unity_env.api4 import messages as api4
-from unity_env.player_port import (
+from unity_env.trainer_side.port import (
     API1,
     API4,
     PlayerPort,
@@ -27,6 +26,7 @@ from unity_env.player_port import (
     open_editor_port,
     open_port,
 )
+from unity_env.wire import api4
 
 
 def caller(port, protocol):
@@ -138,7 +138,7 @@ def test_a_port_left_open_does_not_keep_the_process_from_exiting():
     code = f"""
 import grpc, sys
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto as M
-from unity_env.player_port import PlayerPort
+from unity_env.trainer_side.port import PlayerPort
 port = PlayerPort({free_port()})
 call = grpc.insecure_channel(f"localhost:{{port.port}}").unary_unary(
     "/communicator_objects.UnityToExternalProto/Exchange",

@@ -23,7 +23,7 @@ def test_the_thread_count_does_not_change_the_curve(tmp_path):
     (host,) = records(tmp_path / "one", "host")
     if host["products_repeat_for_any_thread_count"]:
         # Two fixed threads beside the suite's other tests (pytest-xdist) would spin for cores
-        # they don't get (reacher_agent.training.threads); sleeping threads compute the same bits.
+        # they don't get (reacher_agent.host.threads); sleeping threads compute the same bits.
         train(tmp_path, "--run-id", "other", *common, "--set", "train.torch_threads=2",
               env={"OMP_WAIT_POLICY": "PASSIVE"})  # fmt: skip
         counts = [2, 2]

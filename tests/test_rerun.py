@@ -15,7 +15,7 @@ from ports import free_port, is_free
 
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.metrics.rerun_sink import CANDIDATE_COLORS, RerunSink
-from reacher_agent.training.checkpoint import load_checkpoint
+from reacher_agent.run.checkpoint import load_checkpoint
 
 FAST = [
     "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",

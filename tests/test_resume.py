@@ -1,4 +1,4 @@
-"""--resume and --resume auto: the run folder's cases (reacher_agent.training.folder.prepare_run),
+"""--resume and --resume auto: the run folder's cases (reacher_agent.run.folder.prepare_run),
 and the one command a restarting container runs, killed at random moments."""
 
 import random
@@ -11,7 +11,7 @@ import time
 import pytest
 from helpers import BIN, DATA, FAST, curve, records, records_exist, train
 
-from reacher_agent.training.folder import RunError, RunPaths, prepare_run
+from reacher_agent.run.folder import RunError, RunPaths, prepare_run
 
 
 def prepared(tmp_path, resume, force=False):
@@ -65,7 +65,7 @@ def test_auto_still_refuses_a_folder_held_by_a_live_process(tmp_path):
     held = prepare_run(tmp_path, "r", "auto", False)
     try:
         code = (
-            "import sys\nfrom reacher_agent.training.folder import prepare_run\n"
+            "import sys\nfrom reacher_agent.run.folder import prepare_run\n"
             f"prepare_run({str(tmp_path)!r}, 'r', 'auto', False)\n"
         )
         other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

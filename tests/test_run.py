@@ -1,4 +1,4 @@
-"""A run built before it runs (reacher_agent.training.wiring.build_run, in this process): its
+"""A run built before it runs (reacher_agent.run.wiring.build_run, in this process): its
 parts come from the configuration, it trains and deploys, a resumed build continues from the
 checkpoint with the folder made to agree, and a build that fails closes what it opened."""
 
@@ -7,8 +7,8 @@ import json
 import pytest
 
 from reacher_agent.config import build_config
-from reacher_agent.training import wiring
-from reacher_agent.training.folder import RunError, RunPaths
+from reacher_agent.run import wiring
+from reacher_agent.run.folder import RunError, RunPaths
 
 SMALL = {
     "env": {"num_arms": 4},

@@ -15,7 +15,7 @@ from reacher_agent.deploy.selection import (
     saved_models,
     select,
 )
-from reacher_agent.training.folder import RunPaths
+from reacher_agent.run.folder import RunPaths
 
 KEEP = ["--set", "checkpoint.keep_models=true", "--set", "checkpoint.every_episodes=2",
         "--rerun", "off"]  # fmt: skip
@@ -137,8 +137,8 @@ def test_select_refuses_a_run_that_is_still_training(kept_run):
     code = (
         "import time\n"
         "from pathlib import Path\n"
-        "from reacher_agent.training.folder import RunPaths\n"
-        "from reacher_agent.training.folder import RunLock\n"
+        "from reacher_agent.run.folder import RunPaths\n"
+        "from reacher_agent.run.folder import RunLock\n"
         f"lock = RunLock(RunPaths(Path({str(kept_run)!r})))\n"
         "lock.acquire()\n"
         "print('held', flush=True); time.sleep(60)\n"

@@ -9,9 +9,9 @@ import time
 import pytest
 import torch
 
-from reacher_agent.config import usable_cpus
-from reacher_agent.training import cpu_paths, threads
-from reacher_agent.training.threads import ThreadGovernor, busy_seconds
+from reacher_agent.host import cpu_paths, threads
+from reacher_agent.host.cpus import usable_cpus
+from reacher_agent.host.threads import ThreadGovernor, busy_seconds
 
 
 @pytest.fixture(autouse=True)

@@ -24,12 +24,13 @@ from reacher_agent.training.episode import StoreAndLearn, UpdateSchedule
 from reacher_agent.training.rollouts import CandidateRollouts
 from reacher_agent.training.streams import Stream, rng
 from reacher_agent.training.trainer import Trainer, TrainSettings
-from unity_env.arms import ArmStep, EnvironmentCrashed, EnvironmentFault
+from unity_env.arms import ArmStep, StepsAtOnce
+from unity_env.errors import EnvironmentCrashed, EnvironmentFault
 
 ARMS, OBS, ACT, LENGTH = 4, 3, 2, 10
 
 
-class ToyEnv:
+class ToyEnv(StepsAtOnce):
     """Test double: 4 arms, 10 decisions an episode, observations from the seed and the
     actions, a fixed reward per decision; it can crash (or be interrupted) on request."""
 

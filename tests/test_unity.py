@@ -17,10 +17,10 @@ from helpers import BIN, dying_build
 from ports import free_port
 
 from unity_env import make_env
+from unity_env.player_side.cli import install
 from unity_env.spec import MAX_DECISIONS
 from unity_env.standin import StandinReacher
-from unity_env.standin_build import install
-from unity_env.unity import BuildCrashed, UnityBuildError, UnityReacher
+from unity_env.trainer_side.unity import BuildCrashed, UnityBuildError, UnityReacher
 
 
 @pytest.fixture(scope="module")
@@ -200,7 +200,7 @@ def squat(port):
 def test_a_restart_whose_port_was_taken_meanwhile_waits_then_moves_to_a_free_worker_id(
     build, tmp_path, monkeypatch
 ):
-    monkeypatch.setattr("unity_env.unity.PORT_WAIT", 2.0)
+    monkeypatch.setattr("unity_env.trainer_side.unity.PORT_WAIT", 2.0)
     port = free_port(count=2)
     env = UnityReacher(build, base_port=port, log_folder=tmp_path)
     try:
@@ -344,7 +344,7 @@ def reporting_build(tmp_path, version, protocol="api1"):
     another API-N), as a player of another ML-Agents release does."""
     script = tmp_path / "Other.x86_64"
     script.write_text(
-        f"#!/bin/sh\nexec {sys.executable} -m unity_env.standin_build --protocol {protocol} "
+        f"#!/bin/sh\nexec {sys.executable} -m unity_env.player_side.cli --protocol {protocol} "
         f'--report-version {version} "$@"\n'
     )
     script.chmod(0o755)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from unity_env import mlagents_protobuf
+from unity_env.wire import api1 as mlagents_protobuf
 
 if TYPE_CHECKING:
     from unity_env.parallel import ArmsParallelEnv
@@ -52,7 +52,7 @@ def make_env(kind: str = "standin", **kwargs: Any) -> ArmsParallelEnv:
             ``deviation``, ``deviation_freq``); see :class:`unity_env.standin.StandinReacher`.
             For a build: ``file_name``, ``worker_id``, ``base_port``, ``no_graphics``,
             ``time_scale``, ``env_params``, ``timeout_wait``, ...; see
-            :class:`unity_env.unity.UnityReacher`.
+            :class:`unity_env.trainer_side.unity.UnityReacher`.
     """
     from unity_env.parallel import ArmsParallelEnv
 
@@ -61,7 +61,7 @@ def make_env(kind: str = "standin", **kwargs: Any) -> ArmsParallelEnv:
 
         return ArmsParallelEnv(StandinReacher(**kwargs), name="reacher_standin")
     if kind == "unity":
-        from unity_env.unity import UnityReacher
+        from unity_env.trainer_side.unity import UnityReacher
 
         return ArmsParallelEnv(UnityReacher(**kwargs), name="reacher_unity")
     raise ValueError(f"unknown environment kind {kind!r}; choose one of {', '.join(ENV_KINDS)}")

@@ -11,96 +11,23 @@ loop looks like this::
         if (step.terminated | step.truncated).all():
             break
         obs = step.obs
+
+``step`` is also ``step_async`` then ``step_wait`` (as Stable-Baselines3's ``VecEnv.step``):
+what the environment does between the two (a build in another process steps) runs beside
+whatever the caller does meanwhile (the learner's updates). An environment of this process
+steps at once (:class:`StepsAtOnce`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from typing import Any, NamedTuple, Protocol, TypeVar, runtime_checkable
+from collections.abc import Mapping
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-
-class UnityBuildError(RuntimeError):
-    """The build cannot be started or talked to; the message says what to do. (Here, not in
-    unity_env.unity, so that catching it does not load mlagents-envs.)"""
-
-
-class EnvironmentCrashed(RuntimeError):
-    """The environment died or misbehaved mid-episode in a way a restart may mend (a build that
-    exits or stops answering, NaN in what it sends); ``restart()`` brings it back and the
-    episode is played again."""
-
-
-class EnvironmentFault(RuntimeError):
-    """The environment misbehaved in a way a restart cannot mend (another build at the same
-    path, a player closed by hand, an unstable simulation, a build that cannot be brought
-    back): a run saves a checkpoint and stops with this message, which says what to do."""
-
-
-class RestartBudget:
-    """How often a crashed environment may be restarted over a run (``env.unity.max_restarts``,
-    as ``mlagents-learn --max-lifetime-restarts``)."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.used = 0
-
-    def spend(self, error: EnvironmentCrashed) -> int:
-        """Take one restart for ``error``; the number taken so far. When none is left, raises
-        :class:`EnvironmentCrashed` saying so."""
-        if self.used >= self.limit:
-            raise EnvironmentCrashed(
-                f"the environment crashed again ({error}); it was restarted {self.used} times "
-                f"already (env.unity.max_restarts). Resume with --resume once it is fixed."
-            ) from None
-        self.used += 1
-        return self.used
-
-
-T = TypeVar("T")
-
-
-class Restarts:
-    """Crash recovery beside the environment (as ML-Agents' environment manager restarts its
-    workers): :meth:`run` does a piece of work on the environment (an episode, a profiling
-    round) and, when the environment crashes in it, restarts the environment within the run's
-    budget and does the work again from its start.
-
-    Args:
-        env: the environment (its ``restart()`` brings it back).
-        limit: restarts allowed over the run (``env.unity.max_restarts``).
-        note: what is said of each restart, for the run's records: ``note(message, **fields)``.
-    """
-
-    def __init__(self, env: ArmsEnv, limit: int, note: Callable[..., None]) -> None:
-        self.env, self.budget, self.note = env, RestartBudget(limit), note
-
-    def run(self, work: Callable[[], T], again: str) -> T:
-        """``work()``, done again after each crash; ``again`` says so in the note ("playing
-        episode 3 again"). What a restart cannot mend (the budget spent, a relaunch that
-        fails) raises :class:`EnvironmentFault`."""
-        while True:
-            try:
-                return work()
-            except EnvironmentCrashed as error:
-                self._restart(error, again)
-
-    def _restart(self, error: EnvironmentCrashed, again: str) -> None:
-        try:
-            count = self.budget.spend(error)
-            self.note(f"environment crashed ({error}); restarting it ({count}/"
-                      f"{self.budget.limit}) and {again}", restarts=count)  # fmt: skip
-            moved = self.env.restart()
-        except EnvironmentFault:
-            raise
-        except Exception as failure:  # the budget is spent, or the relaunch failed
-            raise EnvironmentFault(
-                f"the environment could not be brought back: {failure}"
-            ) from None
-        if moved:
-            self.note(moved)
+# the errors every environment shares, re-exported from their module
+from unity_env.errors import EnvironmentCrashed, EnvironmentFault, UnityBuildError
 
 
 class ArmStep(NamedTuple):
@@ -145,12 +72,42 @@ class ArmsEnv(Protocol):
         """Apply ``actions`` ``[n_arms, act_dim]`` for one decision."""
         ...
 
+    def step_async(self, actions: np.ndarray) -> None:
+        """Start the decision of ``actions``; :meth:`step_wait` gives its step."""
+        ...
+
+    def step_wait(self) -> ArmStep:
+        """The step that :meth:`step_async` started."""
+        ...
+
     def close(self) -> None: ...
 
     def restart(self) -> str | None:
         """Bring a crashed environment back; the next call must be ``reset()``. Returns a note
         for the run's records if the environment had to change something (its port)."""
         ...
+
+
+class StepsAtOnce:
+    """``step_async`` and ``step_wait`` for an environment of this process: the step is taken at
+    once, in ``step_async``, and ``step_wait`` hands it over."""
+
+    _stepped: ArmStep | None = None
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._stepped = self.step(actions)  # type: ignore[attr-defined]
+
+    def step_wait(self) -> ArmStep:
+        step, self._stepped = self._stepped, None
+        if step is None:
+            raise RuntimeError("step_wait() without step_async() before it")
+        return step
+
+
+__all__ = [
+    "ArmStep", "ArmsEnv", "EnvironmentCrashed", "EnvironmentFault", "StepsAtOnce",
+    "UnityBuildError", "check_actions",
+]  # fmt: skip
 
 
 def check_actions(actions: Any, agent_ids: tuple[str, ...], act_dim: int) -> np.ndarray:

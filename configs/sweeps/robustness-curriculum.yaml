@@ -1,7 +1,7 @@
 # Issue 25's robustness benchmark: the default learner (three_points) trained with a
 # goal_speed curriculum of 0.5, 1.5 and 3 (a lesson ends when the smoothed mean score of its
 # last 10 episodes is above 30), 300 episodes, 3 seeds; the final policies are then scored over
-# goal_speed 0.25-4 by benchmarks/robustness.py (reacher-eval's robustness report), beside the
+# goal_speed 0.25-4 by benchmarks/studies/goal_speeds.py (reacher-eval's robustness report), beside the
 # other two settings.
 #
 #   reacher-sweep configs/sweeps/robustness-curriculum.yaml --results-dir benchmarks/study

@@ -1,6 +1,6 @@
 # Issue 25's robustness benchmark: the default learner (three_points) trained with
 # goal_speed drawn for each episode from uniform(0.5, 3), 300 episodes, 3 seeds; the final policies are then scored over goal_speed
-# 0.25-4 by benchmarks/robustness.py (reacher-eval's robustness report), beside the
+# 0.25-4 by benchmarks/studies/goal_speeds.py (reacher-eval's robustness report), beside the
 # other two settings.
 #
 #   reacher-sweep configs/sweeps/robustness-uniform.yaml --results-dir benchmarks/study

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from reacher_agent.config import ConfigError, read_yaml
-from reacher_agent.training import cpu_paths
+from reacher_agent.host import cpu_paths
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a stopped run: 128 + the signal (stopping)
 EVAL_SEED = 12345  # reacher-eval's environment seed, unless --seed says otherwise
@@ -30,7 +30,7 @@ RERUN_LOG = "warn,re_grpc_client=off,re_sdk::recording_stream=off"
 
 def set_up_process(reproducibility: cpu_paths.Reproducibility = "machine") -> None:
     """What a command sets for its whole process, once its arguments are good and before torch
-    and rerun load: the code paths of ``reproducibility`` (:mod:`reacher_agent.training.cpu_paths`;
+    and rerun load: the code paths of ``reproducibility`` (:mod:`reacher_agent.host.cpu_paths`;
     ``every_cpu`` also computes on one thread) and rerun's log filter. A value the user set in
     the environment is kept. The library itself sets none of these."""
     cpu_paths.choose(reproducibility)
@@ -197,14 +197,14 @@ def env_overrides(args: argparse.Namespace) -> list[str]:
 # build errors at the start are the user's to fix).
 ERRORS: list[tuple[str, int]] = [
     ("reacher_agent.config.ConfigError", EXIT_USAGE),
-    ("reacher_agent.training.folder.RunError", EXIT_USAGE),
-    ("reacher_agent.training.folder.NoSuchTarget", EXIT_USAGE),
+    ("reacher_agent.run.folder.RunError", EXIT_USAGE),
+    ("reacher_agent.run.folder.NoSuchTarget", EXIT_USAGE),
     ("reacher_agent.deploy.selection.SelectionError", EXIT_USAGE),
-    ("unity_env.unity.BuildCrashed", EXIT_FAILED),
-    ("unity_env.arms.UnityBuildError", EXIT_USAGE),
-    ("unity_env.arms.EnvironmentCrashed", EXIT_FAILED),
-    ("unity_env.arms.EnvironmentFault", EXIT_FAILED),
-    ("reacher_agent.training.checkpoint.CheckpointError", EXIT_FAILED),
+    ("unity_env.errors.BuildCrashed", EXIT_FAILED),
+    ("unity_env.errors.UnityBuildError", EXIT_USAGE),
+    ("unity_env.errors.EnvironmentCrashed", EXIT_FAILED),
+    ("unity_env.errors.EnvironmentFault", EXIT_FAILED),
+    ("reacher_agent.run.checkpoint.CheckpointError", EXIT_FAILED),
     ("reacher_agent.deploy.onnx_model.ExportError", EXIT_FAILED),
     ("builtins.OSError", EXIT_FAILED),  # a full disk, a lost folder
 ]
@@ -248,7 +248,7 @@ def report(error: Exception, prog: str, log_folder: Path | None = None, hint: st
 def run_entry(main: Callable[[], int]) -> None:
     """A console script: run ``main``, let a stop signal's handler finish, exit with the code.
     An error ``main`` did not report is reported here (:func:`report`), never a traceback."""
-    from reacher_agent.training import stopping
+    from reacher_agent.host import stopping
 
     try:
         code = main()

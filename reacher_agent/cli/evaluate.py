@@ -78,7 +78,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     if args.episodes < 1:
         return fail("--episodes must be at least 1", EXIT_USAGE)
     args.env_params, points = parameter_grid(args.env_params)
-    from reacher_agent.training import stopping
+    from reacher_agent.host import stopping
 
     stop = stopping.install()
     set_up_process(reproducibility_of(args.target))

@@ -37,7 +37,7 @@ def export_main(argv: Sequence[str] | None = None) -> int:
     set_up_process()  # writes the weights: no figure depends on the code paths
     from reacher_agent.deploy.onnx_model import check_model
     from reacher_agent.deploy.policies import export_checkpoint
-    from reacher_agent.training.checkpoint import STATE_FILE, find_checkpoint
+    from reacher_agent.run.checkpoint import STATE_FILE, find_checkpoint
 
     try:
         checkpoint, run = find_checkpoint(args.target)

@@ -58,13 +58,13 @@ def select_parser() -> argparse.ArgumentParser:
 
 def select_main(argv: Sequence[str] | None = None) -> int:
     args = select_parser().parse_args(argv)
-    from reacher_agent.training import stopping
+    from reacher_agent.host import stopping
 
     stop = stopping.install()
     set_up_process(reproducibility_of(args.run))
     from reacher_agent.deploy import selection
     from reacher_agent.deploy.policies import evaluate_models
-    from reacher_agent.training.folder import RunPaths, held_by
+    from reacher_agent.run.folder import RunPaths, held_by
 
     run = RunPaths(args.run)
     try:

@@ -69,8 +69,8 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["summarize"]:
         return summarize_main(argv[1:])
     args = sweep_parser().parse_args(argv)
+    from reacher_agent.host import stopping
     from reacher_agent.sweeps.scheduler import run_sweep
-    from reacher_agent.training import stopping
 
     stop = stopping.install()  # the running trials save a checkpoint and stop
     try:

@@ -130,7 +130,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
         )
     saved = None
     if args.resume:
-        from reacher_agent.training.folder import RunPaths, list_checkpoints
+        from reacher_agent.run.folder import RunPaths, list_checkpoints
 
         run = RunPaths.of(args.results_dir, args.run_id)
         continues = bool(list_checkpoints(run.checkpoints))
@@ -148,7 +148,7 @@ def resolve_train_config(args: argparse.Namespace) -> Config:
 
 def train_main(argv: Sequence[str] | None = None) -> int:
     args = train_parser().parse_args(argv)
-    from reacher_agent.training import stopping
+    from reacher_agent.host import stopping
 
     stop = stopping.install()  # SIGTERM and SIGHUP do what Ctrl-C does
     try:
@@ -157,7 +157,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as error:
         return fail(str(error), EXIT_USAGE)
     set_up_process(config.train.reproducibility)
-    from reacher_agent.training.folder import RunError, prepare_run
+    from reacher_agent.run.folder import RunError, prepare_run
 
     try:
         prepared = prepare_run(args.results_dir, args.run_id, args.resume, args.force)
@@ -171,7 +171,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         # torch loads here: not for --help or a configuration error, and after the Editor's
         # port is open
         set_up_torch_for_training()
-        from reacher_agent.training.wiring import train
+        from reacher_agent.run.wiring import train
 
         summary = train(config, paths, resume=prepared.resume, note=prepared.note,
                         editor_port=editor_port)  # fmt: skip
@@ -223,13 +223,13 @@ def _open_editor_port(config: Config):
     u = config.env.unity
     if config.env.kind != "unity" or u.binary is not None:
         return None
-    from unity_env.player_port import open_editor_port
+    from unity_env.trainer_side.port import open_editor_port
 
     return open_editor_port(u.base_port, u.bind, u.timeout_wait, u.protocol)
 
 
 def _last_good(paths) -> str:
-    from reacher_agent.training.checkpoint import list_checkpoints
+    from reacher_agent.run.checkpoint import list_checkpoints
 
     found = list_checkpoints(paths.checkpoints)
     if not found:

@@ -8,7 +8,6 @@ This module knows no torch and no environment.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -35,6 +34,7 @@ from reacher_agent.config.strict import (
     Section,
     UnitInterval,
 )
+from reacher_agent.host.cpus import usable_cpus
 
 
 class ConfigError(ValueError):
@@ -51,8 +51,7 @@ class DDPGConfig(Section):
     actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
     # the critics' hidden layers
     critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
-    # a LayerNorm before each hidden ReLU of actor and critics (Ba et al. 2016), as BRO and SimBa
-    # use to keep high update ratios stable
+    # a LayerNorm before each hidden ReLU (Ba et al. 2016), as BRO and SimBa keep high UTD stable
     layer_norm: bool = False
     actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
     critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
@@ -66,10 +65,8 @@ class DDPGConfig(Section):
     learning_starts: NonNegativeInt = 20_000
     update_every: PositiveInt = 4  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
-    # While the last training episode scored below early_score, update rounds come every
-    # early_update_every decisions instead (more updates while the policy is poor, fewer once
-    # it is good: the update-to-data schedules of high-UTD methods, e.g. RLPD, DroQ, keep the
-    # budget where learning is fastest); null: update_every throughout
+    # update rounds every early_update_every decisions while the last training episode scored
+    # below early_score: more updates while the policy is poor (null: update_every throughout)
     early_update_every: PositiveInt | None = None
     early_score: float = 30.0
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
@@ -112,7 +109,7 @@ class TrainConfig(Section):
     torch_threads: NonNegativeInt = 0
     # machine: each CPU's fastest code paths; the same seed gives the same curve on this
     # machine for any load. every_cpu: the same curve on every x86-64 CPU with AVX2, Intel or
-    # AMD, slower and on one thread (reacher_agent.training.cpu_paths says which paths and why)
+    # AMD, slower and on one thread (reacher_agent.host.cpu_paths says which paths and why)
     reproducibility: Literal["machine", "every_cpu"] = "machine"
     # step the environment while the learner makes the updates due after the decision before
     # (one update of policy lag; the same seed still gives the same curve). auto: where the
@@ -280,19 +277,6 @@ class Config(Section):
             own_processes = self.env.kind == "unity" or self.env.num_envs > 1
             return own_processes and usable_cpus() > 2
         return self.train.pipeline
-
-
-def usable_cpus() -> float:
-    """The CPUs this process may run on: its affinity set, capped by a cgroup CPU quota (as
-    ``docker run --cpus`` sets)."""
-    cpus = float(len(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else 1.0
-    try:
-        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
-        if quota != "max":
-            cpus = min(cpus, int(quota) / int(period))
-    except (OSError, ValueError):
-        pass
-    return max(cpus, 1.0)
 
 
 # names of the forms a value can take (mix_lambda's, env.params'), not keys

@@ -33,7 +33,7 @@ import torch
 from reacher_agent.deploy.evaluation import can_play_together, evaluate, evaluate_together
 from reacher_agent.deploy.onnx_model import OnnxPolicy
 from reacher_agent.deploy.selection import Saved, Selection, deploy, select
-from reacher_agent.training.folder import RunPaths, list_checkpoints
+from reacher_agent.run.folder import RunPaths, list_checkpoints
 from unity_env.arms import ArmsEnv
 
 FINAL_SEED = 424242  # the final round's environment seeds: FINAL_SEED + episode

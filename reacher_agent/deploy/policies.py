@@ -13,9 +13,9 @@ from reacher_agent.config import Config
 from reacher_agent.ddpg import GreedyPolicy, Learner
 from reacher_agent.deploy.evaluation import can_play_together, evaluate, evaluate_together
 from reacher_agent.deploy.onnx_model import OnnxPolicy, export_policy, learner_from_state
-from reacher_agent.training import checkpoint as ckpt
-from reacher_agent.training.environments import make_arms_env, resolve_device
-from reacher_agent.training.folder import RunPaths, model_file_name
+from reacher_agent.run import checkpoint as ckpt
+from reacher_agent.run.environments import make_arms_env, resolve_device
+from reacher_agent.run.folder import RunPaths, model_file_name
 from unity_env.arms import ArmsEnv
 from unity_env.spec import BEHAVIOR_NAME
 

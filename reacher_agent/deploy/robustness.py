@@ -13,8 +13,8 @@ import numpy as np
 
 from reacher_agent.config import Config, apply_overrides, build_config, read_run_config
 from reacher_agent.deploy.policies import evaluate_checkpoint, evaluate_model
-from reacher_agent.training.checkpoint import find_checkpoint
-from reacher_agent.training.folder import NoSuchTarget, RunPaths
+from reacher_agent.run.checkpoint import find_checkpoint
+from reacher_agent.run.folder import NoSuchTarget, RunPaths
 
 
 class Row(NamedTuple):

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-from reacher_agent.training.folder import RunPaths, list_checkpoints
+from reacher_agent.run.folder import RunPaths, list_checkpoints
 
 SELECT_SEED = 777  # the environment seeds of selection's episodes: SELECT_SEED + episode
 SELECT_EPISODES = 5  # episodes of all the arms per model

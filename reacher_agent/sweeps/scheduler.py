@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.run.folder import RunPaths, held_by, list_checkpoints
 from reacher_agent.sweeps.spec import SweepSpec, Trial, load_sweep, trial_budget
-from reacher_agent.training.folder import RunPaths, held_by, list_checkpoints
 
 LOG_FILE = "reacher-train.log"  # the trial's console output, appended attempt by attempt
 EXIT_USAGE = 2  # reacher-train's exit code for a bad configuration: not worth a retry
@@ -129,7 +129,7 @@ def run_trial(spec: SweepSpec, trial: Trial, results: Path, board: Any) -> dict[
 
 def _wait_for_the_folder(run: RunPaths, seconds: float = 120.0) -> None:
     """A retried trial can start while its old process still saves its last checkpoint: wait
-    for the run folder's lock (reacher_agent.training.folder.RunLock) to be free."""
+    for the run folder's lock (reacher_agent.run.folder.RunLock) to be free."""
     deadline = time.monotonic() + seconds
     while held_by(run) is not None and time.monotonic() < deadline:
         time.sleep(0.5)

@@ -44,6 +44,7 @@ from scipy import stats
 
 from reacher_agent.config import Config, build_config, read_run_config
 from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.run.folder import RunPaths
 from reacher_agent.sweeps.curves import (
     after_reaching,
     dips_by_winner,
@@ -55,7 +56,6 @@ from reacher_agent.sweeps.curves import (
     rounds_to_95,
     solved_episode,
 )
-from reacher_agent.training.folder import RunPaths
 
 SEED_KEY = "train.seed"
 VARIANT_KEY = "profiling.variant"
@@ -203,7 +203,7 @@ def paired(differences: Sequence[float], seed: int = 0) -> dict[str, Any]:
 def different_paths(runs: Sequence[RunRecord], base: Sequence[RunRecord]) -> list[int]:
     """The seeds whose runs here and in ``base`` computed on different code paths (their
     ``host`` records), so that their difference includes the CPUs'
-    (``reacher_agent.training.cpu_paths``; ``train.reproducibility: every_cpu`` pairs runs
+    (``reacher_agent.host.cpu_paths``; ``train.reproducibility: every_cpu`` pairs runs
     across machines). Runs that recorded no
     paths are not counted."""
     by_seed = {r.seed: r for r in base}

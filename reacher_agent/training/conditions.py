@@ -30,7 +30,7 @@ from reacher_agent.config.env_params import (
     MultiRangeUniformSampler,
     UniformSampler,
 )
-from reacher_agent.training.folder import RunError
+from reacher_agent.run.folder import RunError
 from reacher_agent.training.streams import Stream
 from unity_env.spec import EnvParams
 

@@ -7,14 +7,17 @@ decision's transitions to ``learning``, which is one of two explicit kinds:
   profiling's evaluation rollouts: the paper reuses its check samples for training);
 - :class:`StoreAndLearn`: they go into the replay, and the learner updates on schedule.
 
-Pipelined (``train.pipeline``), the environment, in a process of its own, steps decision t+1
-while the updates due after decision t run, with the actions the actor chose before those
-updates: one update of policy lag, as ``mlagents-learn``'s threaded trainers and
-asynchronous actor-learner designs have. It is a schedule, not a race: which parameters act
-at each decision and which transitions each update may sample are fixed (the replay holds
-exactly what it holds without the pipeline), so a seed still gives one curve. Every decision
-waits for its step and its updates; an episode ends with its last updates done, so what
-happens between episodes (profiling rounds, checkpoints) sees the same state either way.
+It is one loop, with the environment's step in two halves (``step_async``, ``step_wait``: an
+environment of this process steps at once, in the first), and two schedules of the updates.
+Unpipelined, the updates due after decision t are made once its step is stored. Pipelined
+(``train.pipeline``), they are made between decision t+1's two halves, while the environment
+(in a process of its own) steps, with the actions the actor chose before those updates: one
+update of policy lag, as ``mlagents-learn``'s threaded trainers and asynchronous actor-learner
+designs have. It is a schedule, not a race: which parameters act at each decision and which
+transitions each update may sample are fixed (the replay holds exactly what it holds without
+the pipeline), so a seed still gives one curve. Every decision waits for its step and its
+updates; an episode ends with its last updates done, so what happens between episodes
+(profiling rounds, checkpoints) sees the same state either way.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -30,11 +34,9 @@ import numpy as np
 from reacher_agent.ddpg.policy import Policy
 from reacher_agent.ddpg.replay import ReplayBuffer
 from unity_env.arms import ArmsEnv, ArmStep
-from unity_env.multi import MultiArmsEnv
 
 if TYPE_CHECKING:  # for the annotations only
     from reacher_agent.ddpg.learner import Learner
-    from reacher_agent.training.threads import ThreadGovernor
 
 
 class UpdateSchedule(NamedTuple):
@@ -70,22 +72,26 @@ class StoreOnly:
         """A new episode begins: what the replay holds of every arm's last one has ended."""
         self.replay.end_episodes()
 
-    def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
-        """Store one decision's transitions ``[n_arms, ...]``; the losses of updates made."""
+    def store(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> int:
+        """Store one decision's transitions ``[n_arms, ...]``; no update is ever due."""
         _store(self.replay, obs, actions, step)
+        return 0
+
+    def learn(self, due: int) -> list[dict]:
         return []
 
 
 @dataclass
 class StoreAndLearn:
     """Every transition into ``replay``; ``learner`` updates on ``schedule`` with batches drawn
-    by ``rng``. ``threads`` is told after each round of updates (it adapts torch's threads)."""
+    by ``rng``. Each round of updates runs inside ``around_updates()`` (what the composition
+    root wraps them in: the thread governor, which sets torch's threads for them)."""
 
     learner: Learner
     replay: ReplayBuffer
     schedule: UpdateSchedule
     rng: np.random.Generator
-    threads: ThreadGovernor | None = None
+    around_updates: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext
     decisions_done: int = 0  # training decisions over the whole run; the schedule counts them
     poor: bool = True  # the last training episode scored below the schedule's early_score
 
@@ -93,11 +99,6 @@ class StoreAndLearn:
     def warming_up(self) -> bool:
         """Whether learning has not begun (the policy then acts at random)."""
         return not self.schedule.started(len(self.replay))
-
-    @property
-    def torch_threads(self) -> int | None:
-        """The thread count the updates run on now (None: not governed here)."""
-        return self.threads.threads if self.threads is not None else None
 
     def begin_episode(self) -> None:
         """A new episode begins: what the replay holds of every arm's last one has ended."""
@@ -107,9 +108,6 @@ class StoreAndLearn:
         """A training episode ended with this mean score over the arms (the schedule's early
         updates last while it is below ``early_score``)."""
         self.poor = score < self.schedule.early_score
-
-    def record(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> list[dict]:
-        return self.learn(self.store(obs, actions, step))
 
     def store(self, obs: np.ndarray, actions: np.ndarray, step: ArmStep) -> int:
         """Store one decision's transitions; the number of updates now due."""
@@ -122,12 +120,9 @@ class StoreAndLearn:
         """Make ``due`` updates; their losses."""
         if not due:
             return []
-        with self.threads.updating() if self.threads is not None else contextlib.nullcontext():
-            losses = [self.learner.update(self.replay.sample(self.schedule.batch_size, self.rng))
-                      for _ in range(due)]  # fmt: skip
-        if self.threads is not None:
-            self.threads.tick()
-        return losses
+        with self.around_updates():
+            return [self.learner.update(self.replay.sample(self.schedule.batch_size, self.rng))
+                    for _ in range(due)]  # fmt: skip
 
     def state_dict(self) -> dict[str, Any]:
         return {"rng": self.rng.bit_generator.state, "decisions_done": self.decisions_done,
@@ -169,91 +164,54 @@ def run_episode(
     """Play one episode of every arm; with ``learning``, store (and learn) as it goes.
 
     ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it);
-    ``options`` sets environment parameters for this episode (``env.reset``'s); ``pipelined``
-    (with :class:`StoreAndLearn`, and a :class:`~unity_env.multi.MultiArmsEnv`, whose steps
-    are sent and collected apart), each
-    decision's step runs while the updates due after the decision before it are made (the
-    module's docstring has the schedule).
+    ``options`` sets environment parameters for this episode (``env.reset``'s); ``pipelined``,
+    the updates due after each decision are made while the next one steps (the module's
+    docstring has the schedule). ``env_time`` is the time spent in the step's two halves, the
+    updates between them not counted.
     """
-    if pipelined and isinstance(learning, StoreAndLearn):
-        assert isinstance(env, MultiArmsEnv), "a pipelined episode needs step_async/step_wait"
-        return _run_pipelined_episode(env, policy, seed, learning, on_step, options)
     clock = time.perf_counter
     obs, result = _start_episode(env, policy, seed, options, learning)
     scores = result.scores
     losses: list[dict] = []
+    due = 0  # updates due after the decision before, not made yet (pipelined)
     while True:
         t0 = clock()
-        actions = policy(obs)
-        t1 = clock()
-        step = env.step(actions)
-        t2 = clock()
-        result.act_time += t1 - t0
-        result.env_time += t2 - t1
-        result.decisions += 1
-        scores += step.reward
-        if on_step is not None:
-            on_step(step.obs)
-
-        if learning is not None:
-            losses += learning.record(obs, actions, step)
-            if isinstance(learning, StoreAndLearn):
-                result.learn_time += clock() - t2
-
-        if (step.terminated | step.truncated).all():
-            break
-        obs = step.obs
-    result.updates = len(losses)
-    result.losses = _mean_losses(losses)
-    return result
-
-
-def _run_pipelined_episode(
-    env: MultiArmsEnv,
-    policy: Policy,
-    seed: int | None,
-    learning: StoreAndLearn,
-    on_step: Callable[[np.ndarray], None] | None,
-    options: Mapping[str, float] | None,
-) -> EpisodeResult:
-    """:func:`run_episode` with each step beside the updates due before it. ``env_time`` is
-    then the time spent sending actions and waiting for the answer after the updates."""
-    clock = time.perf_counter
-    obs, result = _start_episode(env, policy, seed, options, learning)
-    scores = result.scores
-    losses: list[dict] = []
-    due = 0  # updates due after the decision before, not made yet
-    while True:
-        t0 = clock()
-        actions = policy(obs)  # the actor before the updates due
+        actions = policy(obs)  # pipelined: the actor before the updates due
         t1 = clock()
         env.step_async(actions)
         t2 = clock()
-        try:
-            losses += learning.learn(due)
-        except BaseException:  # a stop signal: collect the step first, its result is not kept
-            with contextlib.suppress(Exception):
-                env.step_wait()
-            raise
+        if due:  # pipelined: the updates due after the decision before, beside the step
+            try:
+                losses += learning.learn(due)
+            except BaseException:  # a stop signal: collect the step first, its result is not kept
+                with contextlib.suppress(Exception):
+                    env.step_wait()
+                raise
+            result.learn_time += clock() - t2
         t3 = clock()
         step = env.step_wait()
         t4 = clock()
         result.act_time += t1 - t0
         result.env_time += (t2 - t1) + (t4 - t3)
-        result.learn_time += t3 - t2
         result.decisions += 1
         scores += step.reward
         if on_step is not None:
             on_step(step.obs)
-        t5 = clock()
-        due = learning.store(obs, actions, step)
-        result.learn_time += clock() - t5
+        if learning is not None:
+            t5 = clock()
+            due = learning.store(obs, actions, step)
+            if not pipelined:
+                losses += learning.learn(due)
+                due = 0
+            if isinstance(learning, StoreAndLearn):  # learning's time: storing and updating
+                result.learn_time += clock() - t5
         if (step.terminated | step.truncated).all():
             break
         obs = step.obs
-    t6 = clock()
-    losses += learning.learn(due)  # the episode ends with all its updates made
-    result.learn_time += clock() - t6
+    if due:
+        t6 = clock()
+        losses += learning.learn(due)  # the episode ends with all its updates made
+        result.learn_time += clock() - t6
     result.updates = len(losses)
     result.losses = _mean_losses(losses)
     return result

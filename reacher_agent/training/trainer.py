@@ -1,7 +1,7 @@
 """The training run as a component: episodes, profiling rounds and checkpoints on schedule, the
 solved test, the reports, and carrying on after a crashed environment.
 
-Its collaborators are built elsewhere (:mod:`reacher_agent.training.wiring` wires them) and
+Its collaborators are built elsewhere (:mod:`reacher_agent.run.wiring` wires them) and
 passed in; it imports their types for its annotations only, so it runs without loading them
 (the import contracts in ``pyproject.toml``). Its state is the composition of theirs, as a
 torch module's is::
@@ -29,12 +29,14 @@ from reacher_agent.metrics import MetricsSink
 from reacher_agent.metrics.jsonl import JsonlSink
 from reacher_agent.training.episode import EpisodeResult, StoreAndLearn, run_episode
 from reacher_agent.training.streams import episode_seed
-from unity_env.arms import ArmsEnv, EnvironmentFault, Restarts
+from unity_env.arms import ArmsEnv
+from unity_env.errors import EnvironmentFault
+from unity_env.trainer_side.restarts import Restarts
 
 if TYPE_CHECKING:  # the makers, for the annotations only
     from reacher_agent.ddpg import ExplorationPolicy, Learner
     from reacher_agent.deploy.final_round import FinalResult, FinalRound
-    from reacher_agent.training.checkpoint import CheckpointWriter
+    from reacher_agent.run.checkpoint import CheckpointWriter
     from reacher_agent.training.conditions import EnvConditions
 
 
@@ -106,6 +108,8 @@ class Trainer:
             curricula's lessons (None: all are fixed).
         final: the last round, held when the run ends (not when it is stopped), which chooses
             and deploys its model (None: the run deploys nothing itself).
+        torch_threads: the thread count the updates run on now, for the records (None: not
+            recorded).
     """
 
     def __init__(
@@ -122,6 +126,7 @@ class Trainer:
         recording_id: str | None = None,
         conditions: EnvConditions | None = None,
         final: FinalRound | None = None,
+        torch_threads: Callable[[], int] | None = None,
     ) -> None:
         self.env = env
         self.learner = learner
@@ -135,6 +140,7 @@ class Trainer:
         self.recording_id = recording_id
         self.conditions = conditions
         self.final = final
+        self.torch_threads = torch_threads
         self.restarts = Restarts(env, settings.max_restarts, self._note)
         self.progress = Progress()
         self.last_checkpoint: Path | None = None
@@ -163,7 +169,7 @@ class Trainer:
             interrupted = True
             # A new checkpoint holds the interrupted episode's transitions too; that episode is
             # not counted, and a resumed run starts the next one.
-            by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.training.stopping)
+            by = str(stop) or "Ctrl-C"  # a stop signal's name (reacher_agent.host.stopping)
             self.checkpoint("interrupted", f"interrupted ({by}): saved {{path}}; continue with "
                             "--resume")  # fmt: skip
         except EnvironmentFault as fault:  # what a restart cannot mend: the same save, then stop
@@ -314,7 +320,7 @@ class Trainer:
                 },
                 "updates": self.learner.updates,
                 "losses": result.losses,
-                "torch_threads": self.learning.torch_threads,
+                "torch_threads": self.torch_threads() if self.torch_threads else None,
                 # the values of the parameters that vary, and the curricula's lessons
                 **({"env_params": params} if params is not None else {}),
                 **({"lessons": lessons} if (lessons := self._lessons()) else {}),

@@ -24,7 +24,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from unity_env.arms import ArmStep, EnvironmentFault, check_actions
+from unity_env.arms import ArmStep, StepsAtOnce, check_actions
+from unity_env.errors import EnvironmentFault
 from unity_env.geometry import goal_radius
 from unity_env.spec import (
     ACT_DIM,
@@ -73,7 +74,7 @@ class SimulationUnstable(EnvironmentFault):
     """The stand-in's physics blew up: a bug, not a crash that a replay would mend."""
 
 
-class StandinReacher:
+class StandinReacher(StepsAtOnce):
     """``num_arms`` Reacher arms in one MuJoCo scene, behind the :class:`ArmsEnv` interface.
 
     Args:

@@ -1,0 +1,175 @@
+"""The benchmark pages' generated figures (the report generator, benchmarks/report/): their
+wording follows the interval, and they count what the records hold (test_docs checks the pages
+hold them)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from benchmarks.report import (
+    index,
+    size_nstep,
+    sweep_tables,
+    update_budget,
+    wording,
+)
+from benchmarks.report import records as report_records
+from reacher_agent.sweeps.study import paired
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(autouse=True)
+def at_the_root(monkeypatch):
+    monkeypatch.chdir(ROOT)  # the records' paths are the repository's
+
+
+def test_an_interval_that_crosses_zero_is_not_resolved_whatever_its_mean():
+    crossing, above, below = (
+        paired([3.0, -1.0, 4.0]),
+        paired([1.0, 1.2, 0.9]),
+        paired([-2.0, -3.0, -2.5]),
+    )
+    assert wording.verdict(crossing) == "not resolved"
+    assert wording.verdict(above, "later", "earlier") == "later"
+    assert wording.verdict(below) == "lower"
+    assert wording.verdict(paired([2.0])) == "not resolved"  # one pair: no interval
+    assert wording.interval(paired([0.0, 0.0, 0.0])) == "0 on every seed"
+    assert wording.interval(paired([2.0])) == "+2.00 (one pair)"
+    assert wording.interval(above, with_p=True).startswith("+1.03 [")
+
+
+def test_the_deployed_model_is_counted_over_every_committed_trial():
+    rows = report_records.trial_rows(update_budget.UPDATE_BUDGET)
+    text = update_budget.deployed_against_last()
+    assert text.startswith(f"{len(rows)} trials of {len({r['setting'] for r in rows})} schedules")
+    other = sum(r["final_round"]["winner"] != "last" for r in rows)
+    assert f"another policy than the last in {other};" in text
+
+
+def test_the_tie_rule_rounds_are_read_from_the_ballots(tmp_path):
+    trial = tmp_path / "variant-three_points_seed-3"
+    trial.mkdir()
+    rounds = [
+        {"event": "profiling", "episode": 50, "winner": "new",
+         "ballots": {"old": 0, "new": 5, "mix": 0}, "scores": {"old": [1], "new": [9], "mix": [5]}},
+        {"event": "profiling", "episode": 100, "winner": "old",
+         "ballots": {"old": 2, "new": 1, "mix": 2},
+         "scores": {"old": [38.5], "new": [30.0], "mix": [38.7]}},
+    ]  # fmt: skip
+    (trial / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rounds))
+    assert sweep_tables.tie_rounds([tmp_path], "three_points") == [
+        "seed 3 episode 100 (2-2 between old and mix, means old 38.50, mix 38.70: old)"
+    ]
+
+
+def test_the_findings_say_not_resolved_where_the_records_interval_crosses_zero():
+    table = index.findings_table()
+    restore = report_records.study("restore")
+    p = restore["variant=three_points"]["vs_baseline"]["worst_drop"]
+    assert p["ci_t"][0] < 0 < p["ci_t"][1]
+    assert f"Worst drop three_points - vanilla {wording.interval(p)}, not resolved" in table
+    # the control collapsed: "no collapse in any setting" cannot be said
+    assert "the control (scope `actor_critic`, `restore: parameters`) collapses" in table
+
+
+def test_a_quiet_run_is_checked_against_its_trial_bit_for_bit(tmp_path, monkeypatch):
+    def run(folder, scores):
+        folder.mkdir(parents=True)
+        host = {
+            "event": "host",
+            "cpu_model": "AMD EPYC",
+            "cpu_family": 25,
+            "cpu_model_number": 1,
+            "cpu_stepping": 1,
+            "torch_threads": "adaptive",
+        }
+        episodes = [{"event": "episode", "scores": s, "torch_threads": 2} for s in scores]
+        ends = [
+            {"event": "profiling", "eval_time": 2.5},
+            {"event": "solved", "episode": 2, "wall_time": 150.0},
+            {"event": "final", "eval_time": 1.25, "winner": "accepted", "score": 39.0},
+        ]
+        records = [host, *episodes, *ends]
+        (folder / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+
+    quiet, trials = tmp_path / "quiet", tmp_path / "trials"
+    monkeypatch.setattr(size_nstep, "SIZE_NSTEP_QUIET", quiet)
+    monkeypatch.setattr(size_nstep, "SIZE_NSTEP", trials)
+    run(quiet / "4x1-h128-n3_seed-0", [[1.0, 2.0], [3.0, 4.0]])
+    run(trials / "4x1-h128-n3_seed-0", [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])  # ran on after solving
+    run(quiet / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.5]])
+    run(trials / "4x1-h128-n3_seed-1", [[1.0, 2.0], [3.0, 4.0]])
+    run(quiet / "4x1-h128-n3_seed-2", [[1.0, 2.0]])
+    text = size_nstep.size_nstep_quiet()
+    rows = text.splitlines()[2:]
+    assert rows[0] == ("| 4x1-h128-n3 | 0 | AMD EPYC (family 25 model 1 stepping 1) | adaptive (2) "
+                       "| 2 | 2.50 min | 1.2 s, deployed accepted (39.00) | yes |")  # fmt: skip
+    assert rows[1].endswith("| no |")
+    assert rows[2].endswith("| (no trial) |")
+    assert text.splitlines()[-3] == (
+        "4x1-h128-n3: over 3 seeds, the median solved episode 2, the median wall clock to solve "
+        "2.50 min (at most 2.50)"
+    )
+    # the round and the final round against the clock until solved plus the final round
+    assert text.splitlines()[-1] == (
+        "4x1-h128-n3: a profiling round took 2.5-2.5 s (3 rounds), the final round 1.2-1.2 s; "
+        "together 2.5-2.5% of a run until solved"
+    )
+
+
+def test_the_floors_are_met_only_on_enough_seeds_and_by_their_bounds(tmp_path, monkeypatch):
+    def trial(study, setting, seed, solved, final):
+        folder = tmp_path / study / f"{setting}_seed-{seed}"
+        folder.mkdir(parents=True)
+        row = {"setting": setting, "seed": seed, "solved_episode": solved, "final_eval": final}
+        (folder / "trial.json").write_text(json.dumps(row))
+
+    monkeypatch.setattr(size_nstep, "STUDY", tmp_path)
+    monkeypatch.setattr(size_nstep, "SIZE_NSTEP", tmp_path / "size-nstep")
+    monkeypatch.setattr(size_nstep, "SIZE_NSTEP_QUIET", tmp_path / "quiet")
+    for seed, (mine, theirs) in enumerate([(105, 124), (110, 124), (108, 128), (112, 133)]):
+        trial("size-nstep", "new", seed, mine, 39.0 + seed / 10)
+        trial("size-nstep", "old", seed, theirs, 39.0)
+    trial("size-nstep-goal2", "new", 0, 151, 38.0)
+
+    def floors():
+        table = size_nstep.size_nstep_floors("new", "old").splitlines()
+        return {row.split(" | ")[0].lstrip("| "): row.rsplit(" | ", 1)[1] for row in table[2:]}
+
+    marks = floors()
+    assert marks["median solved episode <= 110 over 5 seeds"] == "(still to run) |"  # 4 seeds
+    assert marks["`goal_speed` 2: every one of 3 seeds solves by episode 150"] == "(still to run) |"
+    trial("size-nstep", "new", 4, 110, 36.5)  # a fifth seed, its deployed model under 37
+    trial("size-nstep", "old", 4, 130, 39.0)
+    trial("size-nstep-goal2", "new", 1, 140, 38.0)
+    trial("size-nstep-goal2", "new", 2, 150, 38.0)
+    marks = floors()
+    assert marks["median solved episode <= 110 over 5 seeds"] == "holds |"
+    assert marks["every seed's deployed model >= 37"] == "**not met** |"
+    assert marks["deployed model - old's, paired, 95% lower bound > -1.0"] == "**not met** |"
+    assert marks["`goal_speed` 2: every one of 3 seeds solves by episode 150"] == "**not met** |"
+
+
+def test_settings_are_paired_with_any_base_in_the_measures_asked(tmp_path, monkeypatch):
+    monkeypatch.setattr(size_nstep, "SIZE_NSTEP", tmp_path)
+    rows = {"a": [(100, 1.0), (110, 2.0), (120, 0.5)], "b": [(104, 1.5), (115, 2.6), (124, 1.0)],
+            "c": [(90, 0.0), (95, 0.0)]}  # fmt: skip
+    for setting, trials in rows.items():
+        for seed, (solved, drop) in enumerate(trials):
+            folder = tmp_path / f"{setting}_seed-{seed}"
+            folder.mkdir()
+            (folder / "trial.json").write_text(json.dumps(
+                {"setting": setting, "seed": seed, "solved_episode": solved,
+                 "worst_drop_after_solving": drop}))  # fmt: skip
+    measures = ["solved_episode", "worst_drop_after_solving"]
+    text = size_nstep.size_nstep_against("a", ["b"], measures)
+    header, _, row = text.splitlines()[2:]
+    assert header == "| setting | seeds paired with a | solved episode | worst drop after solving |"
+    # b - a: +4, +5, +4 episodes (later: the interval is above 0); +0.5, +0.6, +0.5 in the drop
+    assert row.startswith("| b | 0, 1, 2 | +4.33 [") and "], later |" in row
+    assert row.endswith("], larger |")
+    assert text.startswith("Paired by seed against a, mean [95% t interval]; 2 intervals")
+    every = size_nstep.size_nstep_against("a", metrics=["solved_episode"])
+    assert [r.split(" | ")[1] for r in every.splitlines()[4:]] == ["0, 1, 2", "0, 1"]  # b, c
