@@ -31,7 +31,7 @@ ENTRY = (
 
 SETTING = re.compile(
     r"^(?P<every>\d+)x(?P<steps>\d+)(?:-b(?P<batch>\d+))?(?:-h(?P<hidden>\d+(?:x\d+)*))?"
-    r"(?:-n(?P<n>\d+))?$"
+    r"(?:-n(?P<n>\d+))?(?:-t(?P<tau>[\d.]+))?(?:-e(?P<early>\d+))?$"
 )
 
 
@@ -39,10 +39,14 @@ def setting_values(setting: str) -> list[str]:
     """The config values a setting's name stands for, as the studies name them:
     ``EVERYxSTEPS`` (``ddpg.update_every`` x ``ddpg.gradient_steps``), then optionally
     ``-bBATCH`` (``ddpg.batch_size``), ``-hSIZES`` (the hidden layers of actor and critic,
-    ``h256x128``) and ``-nN`` (``ddpg.n_step``): ``4x1``, ``4x1-b256-h128x128-n3``."""
+    ``h256x128``), ``-nN`` (``ddpg.n_step``), ``-tTAU`` (``ddpg.tau``) and ``-eE``
+    (``ddpg.early_update_every``, with ``ddpg.early_score`` 30): ``4x1``,
+    ``4x1-b256-h128x128-n3``, ``8x1-b256-h128x128-n3-t0.02-e2``."""
     match = SETTING.match(setting)
     if match is None:
-        raise SystemExit(f"a setting is EVERYxSTEPS[-bBATCH][-hSIZES][-nN], not {setting!r}")
+        raise SystemExit(
+            f"a setting is EVERYxSTEPS[-bBATCH][-hSIZES][-nN][-tTAU][-eE], not {setting!r}"
+        )
     sets = [f"ddpg.update_every={match['every']}", f"ddpg.gradient_steps={match['steps']}"]
     if match["batch"]:
         sets.append(f"ddpg.batch_size={match['batch']}")
@@ -51,6 +55,10 @@ def setting_values(setting: str) -> list[str]:
         sets += [f"ddpg.actor_hidden={sizes}", f"ddpg.critic_hidden={sizes}"]
     if match["n"]:
         sets.append(f"ddpg.n_step={match['n']}")
+    if match["tau"]:
+        sets.append(f"ddpg.tau={match['tau']}")
+    if match["early"]:
+        sets.append(f"ddpg.early_update_every={match['early']}")
     return sets
 
 

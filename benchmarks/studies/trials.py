@@ -111,15 +111,21 @@ def trial(results: Path, setting: str, seed: int, args: argparse.Namespace) -> d
         "train_time": sum(r["episode_time"] for r in episodes),
         "study_seconds": time.time() - started,
         "side_by_side": args.workers,  # trials at once: 1 is a quiet clock
+        "eval_seed": args.eval_seed,  # reacher-eval's --seed of the scores (None: its default)
         **after_solving(scores, solved["episode"] if solved else None),
     }  # fmt: skip
     summary.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
+EVAL_SEED: list[int] = []  # --eval-seed: reacher-eval's --seed for every score (none: its default)
+
+
 def score(model: Path, log: Path) -> float:
-    """``reacher-eval``'s score of an ONNX model: 5 episodes on its default seeds."""
-    out = checked(run_logged([BIN / "reacher-eval", model, "--episodes", 5], log)).stdout
+    """``reacher-eval``'s score of an ONNX model: 5 episodes on its default seeds (or
+    ``--eval-seed``'s)."""
+    seed = ["--seed", EVAL_SEED[0]] if EVAL_SEED else []
+    out = checked(run_logged([BIN / "reacher-eval", model, "--episodes", 5, *seed], log)).stdout
     return float(out.strip().splitlines()[-1].rsplit(":", 1)[1])
 
 
@@ -158,6 +164,7 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=300, help="episodes if never solved")
     parser.add_argument("--after", type=int, default=40, help="episodes after solving")
     parser.add_argument("--set", action="append", default=[], help="more config values")
+    parser.add_argument("--eval-seed", type=int, help="reacher-eval's --seed for the scores")
     parser.add_argument("--episode-seconds", nargs="*", default=[], metavar="SETTING=S",
                         help="a quiet learning episode of each setting (bench_learning_episodes), "
                              "for the estimated wall clock to solve")  # fmt: skip
@@ -175,6 +182,8 @@ def main() -> None:
     parser.add_argument("--summary-only", action="store_true")
     parser.add_argument("--keep", type=Path, help="copy the finished trials' records here")
     args = parser.parse_args()
+    if args.eval_seed is not None:
+        EVAL_SEED.append(args.eval_seed)
     if not args.summary_only:
         todo = [(s, seed) for seed in args.seeds for s in args.settings]
         with ThreadPoolExecutor(args.workers) as pool:
