@@ -20,6 +20,7 @@ from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
 
 from unity_env.trainer_side.api1 import ReacherUnityEnvironment
 from unity_env.wire import api1 as mlagents_protobuf
+from unity_env.wire import encode
 
 PB2 = Path(mlagents_envs.__file__).parent / "communicator_objects"
 
@@ -103,35 +104,49 @@ def test_the_start_up_hook_imports_nothing_until_mlagents_envs_is_imported():
 # -- the action message: the same bytes as UnityEnvironment's own ------------------------------
 
 
-def env_with_agents(n_agents, behavior="Reacher?team=0"):
+def env_with_agents(n_agents, behavior="Reacher?team=0", side_channel=b""):
     env = ReacherUnityEnvironment.__new__(ReacherUnityEnvironment)  # no launch
     env._env_state = {behavior: (list(range(n_agents)), None)}
     env._side_channel_manager = SideChannelManager([])
+    env._side_channel_manager.generate_side_channel_messages = lambda: bytearray(side_channel)
     return env
 
 
+def mlagents_message(env, behavior, actions):
+    """The message ``UnityEnvironment.step`` sends: its step input, wrapped by the communicator."""
+    message = UnityMessageProto()
+    message.header.status = 200
+    inputs = UnityEnvironment._generate_step_input(env, {behavior: ActionTuple(continuous=actions)})
+    message.unity_input.CopyFrom(inputs)
+    return message.SerializeToString()
+
+
 @pytest.mark.parametrize(
-    "continuous, discrete",
-    [(4, 0), (0, 2), (3, 1), (4, 0)],
-    ids=["continuous", "discrete", "hybrid", "continuous-again"],
+    "n_agents, side_channel",
+    [(20, b""), (3, b""), (20, b"\x01" * 40), (1, b"")],
+    ids=["20 agents", "3 agents", "with side-channel messages", "one agent"],
 )
-def test_the_action_message_is_byte_for_byte_mlagents_own(continuous, discrete):
-    rng = np.random.default_rng(continuous * 10 + discrete)
-    n = 20
-    action = ActionTuple(
-        continuous=rng.uniform(-1, 1, (n, continuous)).astype(np.float32) if continuous else None,
-        discrete=rng.integers(0, 5, (n, discrete)).astype(np.int32) if discrete else None,
-    )
-    env = env_with_agents(n)
-    ours = ReacherUnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
-    theirs = UnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
-    assert ours.SerializeToString() == theirs.SerializeToString()
-    assert len(ours.rl_input.agent_actions["Reacher?team=0"].value) == n
+def test_the_action_message_is_byte_for_byte_mlagents_own(n_agents, side_channel):
+    rng = np.random.default_rng(n_agents)
+    actions = rng.uniform(-1, 1, (n_agents, 4)).astype(np.float32)
+    env = env_with_agents(n_agents, side_channel=side_channel)
+    theirs = mlagents_message(env, "Reacher?team=0", actions)
+    assert encode.api1_step("Reacher?team=0", actions, side_channel) == theirs
 
 
 def test_no_agents_no_actions_as_in_mlagents():
     env = env_with_agents(0)
-    action = ActionTuple(continuous=np.zeros((0, 4), np.float32))
-    ours = ReacherUnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
-    theirs = UnityEnvironment._generate_step_input(env, {"Reacher?team=0": action})
-    assert ours.SerializeToString() == theirs.SerializeToString()
+    actions = np.zeros((0, 4), np.float32)
+    assert encode.api1_step("Reacher?team=0", actions) == mlagents_message(
+        env, "Reacher?team=0", actions
+    )
+
+
+def test_messages_of_one_shape_written_into_one_layout_stay_mlagents_own():
+    # the second and later messages of a shape reuse its layout: only their floats differ
+    rng = np.random.default_rng(5)
+    for n_agents in (20, 19, 20, 20, 1, 20):
+        actions = rng.uniform(-1, 1, (n_agents, 4))  # float64 in: written as float32
+        env = env_with_agents(n_agents)
+        theirs = mlagents_message(env, "Reacher?team=0", actions.astype(np.float32))
+        assert encode.api1_step("Reacher?team=0", actions) == theirs

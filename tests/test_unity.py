@@ -200,7 +200,7 @@ def squat(port):
 def test_a_restart_whose_port_was_taken_meanwhile_waits_then_moves_to_a_free_worker_id(
     build, tmp_path, monkeypatch
 ):
-    monkeypatch.setattr("unity_env.trainer_side.unity.PORT_WAIT", 2.0)
+    monkeypatch.setattr("unity_env.trainer_side.launch.PORT_WAIT", 2.0)
     port = free_port(count=2)
     env = UnityReacher(build, base_port=port, log_folder=tmp_path)
     try:

@@ -1,6 +1,6 @@
 """The trainer's side of the ML-Agents protocol (communication API 1.x):
-``mlagents_envs.UnityEnvironment`` 0.28.0 with three of its parts replaced. Everything else
-(the handshake, side channels, the step and spec conversions, close) is mlagents-envs' own code.
+``mlagents_envs.UnityEnvironment`` 0.28.0 for everything but the steps: the handshake, side
+channels, the specs, the resets and close are mlagents-envs' own code. Replaced:
 
 1. **The communicator** (:class:`PortCommunicator`, on mlagents-envs' public ``Communicator``
    base class), over the trainer's :class:`~unity_env.trainer_side.port.PlayerPort` rather than
@@ -9,16 +9,22 @@
    (:class:`unity_env.trainer_side.unity.UnityReacher` does that, since the first message says
    which protocol the player speaks); mlagents-envs is given ``file_name=None`` and goes on from
    the handshake.
-2. **The action message** (``_generate_step_input``, a private method): the same message, built
-   from the actions as Python lists instead of one numpy row at a time (a quarter of the
-   client's time per decision otherwise).
-3. **NaN and Inf** (``_update_state``, a private method): mlagents-envs raises a bare
+2. **A step, in two halves** (:meth:`ReacherUnityEnvironment.send_actions`, then
+   :meth:`~ReacherUnityEnvironment.receive_step`): ``UnityEnvironment.step`` sends the actions
+   and waits for the answer in one call; apart, the build steps while the trainer does other
+   work (the learner's updates). The action message is written as its bytes
+   (:mod:`unity_env.wire.encode`: ``UnityEnvironment``'s message, byte for byte) and the answer
+   read into arrays (:mod:`unity_env.trainer_side.steps`: ``steps_from_proto``'s arrays), which
+   were most of the trainer's time a decision.
+3. **NaN and Inf** at a reset (``_update_state``, a private method): mlagents-envs raises a bare
    ``RuntimeError("The observations provided had NaN values.")``, naming no agent; when it
-   does, the message is searched for the agent and value, and :class:`BadValues` names them.
+   does, the message is searched for the agent and value, and :class:`BadValues` names them
+   (a step's arrays name them themselves).
 
 They depend on mlagents-envs 0.28.0's internals, which is why that version is pinned exactly;
-``tests/test_mlagents_client.py`` and ``tests/test_unity.py`` check them against it (the same
-bytes on the wire, the same observations as the direct stand-in).
+``tests/test_mlagents_client.py``, ``tests/test_wire.py`` and ``tests/test_unity.py`` check them
+against it (the same bytes on the wire, the same arrays, the same observations as the direct
+stand-in).
 """
 
 from __future__ import annotations
@@ -31,12 +37,11 @@ from collections.abc import Mapping
 import mlagents_envs
 import numpy as np
 from mlagents_envs.communicator import Communicator, PollCallback
-from mlagents_envs.communicator_objects.command_pb2 import STEP
 from mlagents_envs.communicator_objects.unity_input_pb2 import UnityInputProto
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
 from mlagents_envs.communicator_objects.unity_output_pb2 import UnityOutputProto
-from mlagents_envs.communicator_objects.unity_rl_input_pb2 import UnityRLInputProto
 from mlagents_envs.environment import UnityEnvironment
+from mlagents_envs.exception import UnityCommunicatorStoppedException
 from mlagents_envs.side_channel.engine_configuration_channel import EngineConfigurationChannel
 from mlagents_envs.side_channel.environment_parameters_channel import (
     EnvironmentParametersChannel,
@@ -44,6 +49,8 @@ from mlagents_envs.side_channel.environment_parameters_channel import (
 
 from unity_env.errors import BadValues
 from unity_env.trainer_side.port import PlayerPort
+from unity_env.trainer_side.steps import AgentInfos, api1_infos
+from unity_env.wire import encode
 
 PINNED = "0.28.0"
 if mlagents_envs.__version__ != PINNED:
@@ -173,6 +180,34 @@ class ReacherUnityEnvironment(UnityEnvironment):
         for the player's process before killing it."""
         self._close(timeout=timeout)
 
+    # -- a step in two halves, each decision's messages as their bytes (wire/encode.py) ------
+
+    def send_actions(self, behavior: str, actions: np.ndarray) -> None:
+        """STEP, with continuous ``actions`` ``[n, k]`` for the ``n`` deciding agents of
+        ``behavior`` in the last message's order (its ``DecisionSteps``), and the side
+        channels' messages; :meth:`receive_step` reads the answer. Its bytes are those of
+        ``UnityEnvironment.step``'s message (tested)."""
+        side_channel = bytes(self._side_channel_manager.generate_side_channel_messages())
+        port = self._communicator.player_port
+        port.send_bytes(encode.api1_step(behavior, actions, side_channel))
+
+    def receive_step(self, behavior: str, obs_dim: int) -> AgentInfos:
+        """The player's answer to :meth:`send_actions`: ``behavior``'s agent infos as arrays
+        (its side channels processed, as ``UnityEnvironment.step`` does)."""
+        communicator = self._communicator
+        data = communicator.player_port.receive_bytes(communicator.timeout_wait,
+                                                      self._poll_process)  # fmt: skip
+        message = UnityMessageProto.FromString(data)
+        if message.header.status != 200:
+            raise UnityCommunicatorStoppedException("Communicator has exited.")
+        output = message.unity_output
+        self._update_behavior_specs(output)
+        rl_output = output.rl_output
+        infos = rl_output.agentInfos[behavior].value if behavior in rl_output.agentInfos else []
+        arrays = api1_infos(infos, obs_dim, behavior, data)
+        self._side_channel_manager.process_side_channel_message(rl_output.side_channel)
+        return arrays
+
     def _update_state(self, output) -> None:
         try:
             super()._update_state(output)
@@ -180,25 +215,3 @@ class ReacherUnityEnvironment(UnityEnvironment):
             if "NaN" not in str(error) and "Infinite" not in str(error):
                 raise
             raise BadValues(find_bad_values(output)) from None
-
-    def _generate_step_input(self, vector_action) -> UnityInputProto:
-        # The same message as UnityEnvironment._generate_step_input (tested byte for byte).
-        rl_in = UnityRLInputProto()
-        for behavior, action in vector_action.items():
-            n_agents = len(self._env_state[behavior][0])
-            if n_agents == 0:
-                continue
-            continuous = action.continuous.tolist() if action.continuous is not None else None
-            discrete = action.discrete.tolist() if action.discrete is not None else None
-            agents = rl_in.agent_actions[behavior].value
-            for i in range(n_agents):
-                agent = agents.add()
-                if continuous is not None:
-                    agent.vector_actions_deprecated.extend(continuous[i])
-                    agent.continuous_actions.extend(continuous[i])
-                if discrete is not None:
-                    agent.vector_actions_deprecated.extend(discrete[i])
-                    agent.discrete_actions.extend(discrete[i])
-            rl_in.command = STEP
-        rl_in.side_channel = bytes(self._side_channel_manager.generate_side_channel_messages())
-        return self._wrap_unity_input(rl_in)

@@ -37,7 +37,6 @@ from collections.abc import Mapping
 import numpy as np
 from mlagents_envs.base_env import (
     ActionSpec,
-    ActionTuple,
     BehaviorSpec,
     DecisionSteps,
     DimensionProperty,
@@ -50,7 +49,8 @@ from mlagents_envs.exception import UnityCommunicatorStoppedException, UnityEnvi
 from unity_env.errors import BadValues, UnknownParameters
 from unity_env.spec import EnvParams
 from unity_env.trainer_side.port import PlayerPort
-from unity_env.wire import api4
+from unity_env.trainer_side.steps import AgentInfos, api4_infos
+from unity_env.wire import api4, encode
 
 
 class Api4Environment:
@@ -85,7 +85,6 @@ class Api4Environment:
         }
         self._positions: dict[str, dict[int, int]] = {name: {} for name in self._specs}
         self._infos: dict[str, list] = {name: [] for name in self._specs}
-        self._actions: dict[str, np.ndarray] = {}
         self._parameters: dict[str, float] = {}
         self.resets = 0  # RESETs sent since the handshake
         answer = api4.UnityMessage()
@@ -118,22 +117,28 @@ class Api4Environment:
             for key, value in self._parameters.items()
         )
 
-    def step(self) -> None:
-        rl_input = api4.UnityRLInput(command=api4.STEP, is_training=self.train_mode)
-        for name, infos in self._infos.items():
-            if not infos:
-                continue
-            size = self._specs[name].action_spec.continuous_size
-            chosen = self._actions.get(name)
-            deciding = [k for k, info in enumerate(infos) if not info.done]
-            rows = np.zeros((len(infos), size), dtype=np.float32)  # a done agent's: zeros
-            if chosen is not None:
-                rows[deciding] = chosen
-            agents = rl_input.agent_actions[name].value
-            for row in rows.tolist():
-                agents.add().vector_actions.extend(row)
-        self._actions.clear()
-        self._exchange(rl_input)
+    # -- a step in two halves, each decision's messages as their bytes (wire/encode.py) ------
+
+    def send_actions(self, behavior: str, actions: np.ndarray) -> None:
+        """STEP, with continuous ``actions`` ``[n, k]``, one row per agent of the last message
+        in its order (a done agent's too: 0.4 applies actions by index); :meth:`receive_step`
+        reads the answer."""
+        self.port.send_bytes(encode.api4_step(behavior, actions, self.train_mode))
+
+    def receive_step(self, behavior: str, obs_dim: int) -> AgentInfos:
+        """The player's answer to :meth:`send_actions`: ``behavior``'s agent infos as arrays,
+        its agents numbered in the order first seen."""
+        data = self.port.receive_bytes(self.timeout_wait, self._poll)
+        answer = api4.UnityMessage.FromString(data)
+        if answer.header.status != 200:
+            raise UnityCommunicatorStoppedException("Communicator has exited.")
+        output = answer.unity_output.rl_output
+        infos = list(output.agentInfos[behavior].value) if behavior in output.agentInfos else []
+        self._infos[behavior] = infos
+        positions = self._positions[behavior]
+        ids = np.array([positions.setdefault(info.id, len(positions)) for info in infos],
+                       dtype=np.int64)  # fmt: skip
+        return api4_infos(infos, obs_dim, ids, behavior, data)
 
     def get_steps(self, behavior_name: str) -> tuple[DecisionSteps, TerminalSteps]:
         spec, infos = self._specs[behavior_name], self._infos[behavior_name]
@@ -152,9 +157,6 @@ class Api4Environment:
         terminal = TerminalSteps([obs[t]], reward[t], interrupted[t], agent_id[t], groups[t],
                                  zeros[t])  # fmt: skip
         return decision, terminal
-
-    def set_actions(self, behavior_name: str, action: ActionTuple) -> None:
-        self._actions[behavior_name] = np.asarray(action.continuous, dtype=np.float32)
 
     # -- what UnityReacher adds -------------------------------------------------------------
 

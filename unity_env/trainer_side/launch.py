@@ -13,6 +13,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -25,7 +26,7 @@ from mlagents_envs.exception import (
     UnityTimeOutException,
 )
 
-from unity_env.errors import IncompatibleBuild, NoConnection, UnityBuildError
+from unity_env.errors import IncompatibleBuild, NoConnection, PortTaken, UnityBuildError
 from unity_env.trainer_side.api1 import ReacherUnityEnvironment
 from unity_env.trainer_side.api4 import Api4Environment
 from unity_env.trainer_side.port import API1, API4, FirstMessage, PlayerPort, shown_address
@@ -325,3 +326,38 @@ def stop(process: subprocess.Popen | None, grace: float) -> None:
     except subprocess.TimeoutExpired:
         process.kill()
         process.wait()
+
+
+PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
+MOVES = 20  # worker ids a restart tries after its own
+
+
+def launch_on_a_free_port(
+    launch: Callable[[int], None], base_port: int, worker_id: int
+) -> tuple[int, str | None]:
+    """``launch(worker_id)``; if another process took its port, wait up to :data:`PORT_WAIT`
+    seconds for it, then move to the next free worker id (of :data:`MOVES`): the worker id
+    launched, and a note that says it moved (None when it did not)."""
+    deadline = time.monotonic() + PORT_WAIT
+    while True:
+        try:
+            launch(worker_id)
+            return worker_id, None
+        except PortTaken:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+    taken = base_port + worker_id
+    for moved in range(worker_id + 1, worker_id + 1 + MOVES):
+        try:
+            launch(moved)
+        except PortTaken:
+            continue
+        return moved, (
+            f"port {taken} was taken by another process while the build was down; moved "
+            f"to worker id {moved} (port {base_port + moved})"
+        )
+    raise PortTaken(
+        f"ports {taken}-{base_port + worker_id + MOVES} are all taken; the build cannot "
+        "be restarted (pass another --base-port and --resume)"
+    )

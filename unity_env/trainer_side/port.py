@@ -11,23 +11,31 @@ speaks and which version it reports (:class:`FirstMessage`).
 Written here rather than taken from mlagents-envs' ``RpcCommunicator``, which serves the current
 protocol only, listens on every interface (``[::]``, with ``SO_REUSEPORT``, so any machine that
 reaches the port could pose as the build), and pickles every message through a
-``multiprocessing.Pipe``. This one listens on ``bind`` (loopback unless asked), refuses a port
-another process holds, and hands messages over through in-process queues.
+``multiprocessing.Pipe``. This one listens on ``bind`` (loopback unless asked) and refuses a port
+another process holds.
+
+It is grpcio's C core driven from the trainer's own thread: the server and its completion queue
+are grpcio's (``grpc._cython.cygrpc``, what ``grpc.server`` itself is built on), polled here in
+:meth:`PlayerPort.receive` instead of by a server thread handing each call to the trainer
+through queues. A decision then costs no thread switch, and the trainer can answer the player
+(:meth:`~PlayerPort.send`) and do other work (the learner's updates) before it reads the next
+message: the player steps meanwhile. Measured on a 2-core AMD EPYC (Zen 3), a round trip of a
+3.5 KB message cost the trainer 0.16-0.21 ms of CPU this way, 0.43 ms through ``grpc.server``
+and 0.35 ms through the ``h2`` library's HTTP/2 (docs/benchmarks, "Unity builds through the
+protocol"). ``cygrpc`` is grpcio's internal API, so grpcio is pinned (``constraints.txt``) and
+the tests exercise every path used here.
 """
 
 from __future__ import annotations
 
-import queue
+import atexit
 import socket
 import sys
-import threading
 import time
-import weakref
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
-import grpc
+from grpc._cython import cygrpc
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
 from mlagents_envs.exception import (
     UnityCommunicatorStoppedException,
@@ -156,53 +164,6 @@ def _check_free(number: int, bind: str) -> None:
             raise UnityWorkerInUseException(number) from None
 
 
-class _Exchange:
-    """One service's ``Exchange``: the player's message goes to the trainer, the trainer's
-    answer comes back. Runs on a gRPC thread; the trainer waits on the other queue."""
-
-    def __init__(self, port: PlayerPort, protocol: str) -> None:
-        self.port, self.protocol = port, protocol
-        self.message_class = SERVICES[protocol][1]
-
-    def __call__(self, request: Any, context: grpc.ServicerContext) -> Any:
-        port = self.port
-        port.from_player.put((self.protocol, request))
-        while True:
-            try:
-                return port.to_player.get(timeout=0.5)
-            except queue.Empty:
-                pass
-            # the trainer closed, or the player went away (the trainer hears of it at once)
-            gone = not context.is_active()
-            if port.closed or gone:
-                if gone and not port.closed:
-                    port.from_player.put((self.protocol, None))
-                goodbye = self.message_class()
-                goodbye.header.status = CLOSED
-                return goodbye
-
-
-_OPEN: weakref.WeakSet[PlayerPort] = weakref.WeakSet()
-_HOOKED = threading.Event()  # whether _close_open_ports is registered
-
-
-def _close_open_ports() -> None:
-    for port in list(_OPEN):
-        port.close()
-
-
-def _close_at_exit(port: PlayerPort) -> None:
-    """Close ``port`` when the interpreter exits, if nothing closed it before (an error that
-    skipped a close): the player's waiting call holds a thread of the gRPC server, and the
-    interpreter joins that thread before it runs ``atexit``'s handlers (mlagents-envs registers
-    its close there: too late, the process would never end). ``threading._register_atexit``
-    is the hook that runs first; ``concurrent.futures`` uses it for the same reason."""
-    if not _HOOKED.is_set():
-        threading._register_atexit(_close_open_ports)
-        _HOOKED.set()
-    _OPEN.add(port)
-
-
 class PlayerPort:
     """The trainer's end of a player's connection, on ``bind:port``.
 
@@ -213,68 +174,73 @@ class PlayerPort:
         also: more ports to listen on, for the same one player (the Unity Editor: 5004 for
             ML-Agents Release 1 and later, 5005 for 0.4).
 
-    Raises ``UnityWorkerInUseException`` when another process holds one of the ports.
+    Raises ``UnityWorkerInUseException`` when another process holds one of the ports. Every
+    call is the caller's: nothing runs on a thread of its own.
     """
 
     def __init__(self, port: int, bind: str = LOOPBACK, also: Sequence[int] = ()) -> None:
         self.port, self.bind, self.also = port, bind, list(also)
         self.protocol: str | None = None  # set by the first message
-        self.from_player: queue.Queue[tuple[str, Any]] = queue.Queue()
-        self.to_player: queue.Queue[Any] = queue.Queue()
         self.closed = False
+        self._call: Any = None  # the player's call that waits for the trainer's answer
+        self._gone = False  # the player closed its connection while the trainer held its call
+        self._messages: list[tuple[str, Any, Any]] = []  # calls read, not yet received
         self._check_free()
+        self._queue = cygrpc.CompletionQueue()
         # No SO_REUSEPORT (RpcCommunicator sets it): a second process must not share the port.
-        self.server = grpc.server(
-            ThreadPoolExecutor(max_workers=2), options=(("grpc.so_reuseport", 0),)
-        )
-        for protocol, (service, message) in SERVICES.items():
-            handler = grpc.unary_unary_rpc_method_handler(
-                _Exchange(self, protocol),
-                request_deserializer=message.FromString,
-                response_serializer=message.SerializeToString,
-            )
-            self.server.add_generic_rpc_handlers(
-                [grpc.method_handlers_generic_handler(service, {"Exchange": handler})]
-            )
+        self._server = cygrpc.Server((("grpc.so_reuseport", 0),), False)
+        self._server.register_completion_queue(self._queue)
         for number in (port, *self.also):
             try:
-                bound = self.server.add_insecure_port(address(bind, number))
+                bound = self._server.add_http2_port(address(bind, number).encode())
             except RuntimeError:
                 bound = 0
             if not bound:
+                self._server.destroy()
                 raise UnityWorkerInUseException(number)
-        self.server.start()
-        _close_at_exit(self)
+        self._server.start()
+        self._server.request_call(self._queue, self._queue, _CALL)
+        _OPEN.add(self)
 
     def _check_free(self) -> None:
         for number in (self.port, *self.also):
             _check_free(number, self.bind)
 
-    def receive(self, timeout: float, poll: Callable[[], None] | None = None) -> Any:
-        """The player's next message. ``poll`` (is the player's process alive? it raises if
-        not) runs meanwhile. A player that sends nothing for ``timeout`` seconds raises
-        ``UnityTimeOutException``; one that closed its connection,
+    # -- the player's messages -------------------------------------------------------------
+
+    def receive_bytes(self, timeout: float, poll: Callable[[], None] | None = None) -> bytes:
+        """The player's next message, as its bytes on the wire. ``poll`` (is the player's
+        process alive? it raises if not) runs meanwhile. A player that sends nothing for
+        ``timeout`` seconds raises ``UnityTimeOutException``; one that closed its connection,
         ``UnityCommunicatorStoppedException``."""
         deadline = time.monotonic() + timeout
         interval = min(timeout / 10, 0.5)
-        while True:
-            try:
-                protocol, message = self.from_player.get(timeout=interval)
-                break
-            except queue.Empty:
-                pass
-            if poll is not None:
-                poll()
-            if time.monotonic() > deadline:
-                raise UnityTimeOutException(
-                    f"the player sent nothing for {timeout:g} s on port {self.port}"
+        while not self._messages:
+            if self._gone:
+                self._gone = False
+                raise UnityCommunicatorStoppedException(
+                    f"the player closed its connection to port {self.port}"
                 )
-        if message is None:
-            raise UnityCommunicatorStoppedException(
-                f"the player closed its connection to port {self.port}"
-            )
+            event = self._queue.poll(time.time() + min(interval, deadline - time.monotonic()))
+            if event.completion_type == cygrpc.CompletionType.queue_timeout:
+                if poll is not None:
+                    poll()
+                if time.monotonic() > deadline:
+                    raise UnityTimeOutException(
+                        f"the player sent nothing for {timeout:g} s on port {self.port}"
+                    )
+                continue
+            self._handle(event)
+        protocol, call, data = self._messages.pop(0)
         self.protocol = self.protocol or protocol
-        return message
+        self._call = call
+        return data
+
+    def receive(self, timeout: float, poll: Callable[[], None] | None = None) -> Any:
+        """The player's next message (a ``UnityMessage`` of its protocol); see
+        :meth:`receive_bytes`."""
+        data = self.receive_bytes(timeout, poll)
+        return SERVICES[self.protocol][1].FromString(data)
 
     def first_message(self, timeout: float, poll: Callable[[], None] | None = None) -> FirstMessage:
         """Wait for a player to connect; its first message, with its protocol and version."""
@@ -284,19 +250,108 @@ class PlayerPort:
             return FirstMessage(API4, init.version, message)
         return FirstMessage(API1, init.communication_version, message)
 
+    def send_bytes(self, data: bytes) -> None:
+        """The answer (a message's bytes) to the player's waiting call. It returns at once:
+        the player reads it and steps while the trainer goes on."""
+        call, self._call = self._call, None
+        if call is None:
+            if self._gone:
+                return  # the player went away: the next receive says so
+            raise RuntimeError("no call of the player's waits for an answer")
+        try:
+            call.start_server_batch((
+                cygrpc.SendInitialMetadataOperation(None, _NO_FLAGS),
+                cygrpc.SendMessageOperation(data, _NO_FLAGS),
+                cygrpc.SendStatusFromServerOperation(None, cygrpc.StatusCode.ok, b"", _NO_FLAGS),
+            ), _SENT)  # fmt: skip
+        except cygrpc.InternalError:  # its call ended meanwhile: the player went away
+            self._gone = True
+
     def send(self, message: Any) -> None:
-        """The answer to the player's waiting call (a ``UnityMessage`` of its protocol)."""
-        self.to_player.put(message)
+        """The answer (a ``UnityMessage`` of the player's protocol) to its waiting call."""
+        self.send_bytes(message.SerializeToString())
+
+    def _handle(self, event: Any) -> None:
+        """One completion of the queue: a new call (read its message), a message read, the
+        end of a call (the player may have gone), an answer sent."""
+        tag = event.tag
+        if tag == _CALL:
+            call = event.call
+            self._server.request_call(self._queue, self._queue, _CALL)  # the next one
+            method = event.call_details.method.decode()
+            protocol = _PROTOCOLS.get(method)
+            if protocol is None:  # not a Reacher player's Exchange
+                call.start_server_batch((
+                    cygrpc.SendInitialMetadataOperation(None, _NO_FLAGS),
+                    cygrpc.SendStatusFromServerOperation(
+                        None, cygrpc.StatusCode.unimplemented, f"no method {method}".encode(),
+                        _NO_FLAGS),
+                ), _SENT)  # fmt: skip
+                return
+            call.start_server_batch((cygrpc.ReceiveCloseOnServerOperation(_NO_FLAGS),),
+                                    _Closed(call))  # fmt: skip
+            call.start_server_batch((cygrpc.ReceiveMessageOperation(_NO_FLAGS),),
+                                    _Read(protocol, call))  # fmt: skip
+        elif isinstance(tag, _Read):
+            data = event.batch_operations[0].message()
+            if data is not None:
+                self._messages.append((tag.protocol, tag.call, data))
+        elif isinstance(tag, _Closed):
+            if event.batch_operations[0].cancelled() and tag.call is self._call:
+                self._call, self._gone = None, True
 
     def close(self) -> None:
         """Answer the player's waiting call with status 400 (the player quits, as it does for
         mlagents-envs), then stop listening: the port is free when this returns."""
-        if not self.closed:
-            if self.protocol is not None:
-                goodbye = SERVICES[self.protocol][1]()
-                goodbye.header.status = CLOSED
-                self.to_player.put(goodbye)
-            self.closed = True
-            _OPEN.discard(self)
-            # the player gets a second to read the goodbye
-            self.server.stop(grace=1.0).wait(timeout=5.0)
+        if self.closed:
+            return
+        self.closed = True
+        _OPEN.discard(self)
+        if self.protocol is not None and self._call is not None:
+            goodbye = SERVICES[self.protocol][1]()
+            goodbye.header.status = CLOSED
+            self.send(goodbye)
+        self._server.shutdown(self._queue, _SHUTDOWN)
+        deadline = time.monotonic() + 1.0  # the player gets a second to read the goodbye
+        while True:
+            event = self._queue.poll(time.time() + 0.1)
+            if event.tag == _SHUTDOWN:
+                break
+            if time.monotonic() > deadline:
+                self._server.cancel_all_calls()
+        self._server.destroy()
+        self._queue.shutdown()
+        while self._queue.poll(time.time() + 1).completion_type != (
+            cygrpc.CompletionType.queue_shutdown
+        ):
+            pass
+
+
+_CALL, _SENT, _SHUTDOWN = "call", "sent", "shutdown"  # completion-queue tags
+_NO_FLAGS = 0
+_PROTOCOLS = {f"/{service}/Exchange": protocol for protocol, (service, _) in SERVICES.items()}
+
+
+class _Read(NamedTuple):
+    """The tag of a call's message being read."""
+
+    protocol: str
+    call: Any
+
+
+class _Closed(NamedTuple):
+    """The tag of a call's end (cancelled: the player went away)."""
+
+    call: Any
+
+
+# Every open port, held until it is closed: one that an error left open is closed at exit (its
+# player told to quit) before the interpreter tears down grpcio's objects, whose server would
+# otherwise wait for a shutdown that never comes.
+_OPEN: set[PlayerPort] = set()
+
+
+@atexit.register
+def _close_open_ports() -> None:
+    for port in list(_OPEN):
+        port.close()

@@ -1,7 +1,7 @@
 """Unity builds and the Unity Editor, behind the same batched interface
 (:class:`unity_env.arms.ArmsEnv`) and PettingZoo interface as the stand-in: players of ML-Agents
-Release 1 and later through ``mlagents_envs.UnityEnvironment`` (its low-level API), ML-Agents
-0.4 players (the Udacity Reacher) through :mod:`unity_env.api4`, whichever the player speaks.
+Release 1 and later through ``mlagents_envs.UnityEnvironment`` (:mod:`.api1`), ML-Agents 0.4
+players (the Udacity Reacher) through :mod:`.api4`, whichever the player speaks.
 
 The build decides the arm count and sizes; arms are kept in the order of their agent ids. An arm
 that ends and restarts in one message (a current build at max step) reports its terminal step;
@@ -12,20 +12,18 @@ from __future__ import annotations
 
 import contextlib
 import os
-import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mlagents_envs.base_env import ActionTuple
 from mlagents_envs.exception import (
     UnityCommunicatorStoppedException,
     UnityEnvironmentException,
     UnityTimeOutException,
 )
 
-from unity_env.arms import ArmStep, StepsAtOnce, check_actions
+from unity_env.arms import ArmStep, check_actions
 from unity_env.errors import (
     BadValues,
     BuildCrashed,
@@ -46,6 +44,7 @@ from unity_env.trainer_side.launch import (
     check_build,
     connect,
     describe,
+    launch_on_a_free_port,
     read_spec,
     started,
 )
@@ -57,16 +56,15 @@ from unity_env.trainer_side.port import (
     EDITOR_WAIT,
     LOOPBACK,
     PlayerPort,
-    PortTaken,
     open_editor_port,
     open_port,
 )
+from unity_env.trainer_side.steps import AgentInfos, arm_step, deciding_only
 
-PORT_WAIT = 10  # seconds a restart waits for its port, taken meanwhile, before moving
-MOVES = 20  # worker ids a restart tries after its own
+PLAY_AGAIN = "press Play in the Unity Editor again, then run the same command with --resume"
 
 
-class UnityReacher(StepsAtOnce):
+class UnityReacher:
     """A Unity Reacher build, or the Unity Editor in Play mode, as an :class:`ArmsEnv`.
 
     It speaks either protocol a Reacher player may (``protocol``: ``auto``, the player's first
@@ -187,36 +185,33 @@ class UnityReacher(StepsAtOnce):
         return obs
 
     def step(self, actions: np.ndarray) -> ArmStep:
+        self.step_async(actions)
+        return self.step_wait()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Send the decision's actions ``[n_arms, act_dim]``: the build steps from now on, while
+        the caller goes on; :meth:`step_wait` reads its answer."""
         if self._done.all():
             raise RuntimeError("the episode is over (or never started): call reset() first")
         actions = check_actions(actions, self.agent_ids, self.act_dim)
-        decision, _ = self._env.get_steps(self.behavior_name)
-        rows = self._rows(decision.agent_id)
-        self._env.set_actions(
-            self.behavior_name, ActionTuple(continuous=actions[rows].astype(np.float32))
-        )
+        last = self._last  # the agents the build listed last: the actions go by their order
+        rows = self._rows(last.ids)
+        per_info = actions[rows].astype(np.float32)
+        if self.about.get("protocol") == API4:
+            per_info[last.done] = 0.0  # 0.4 takes an action for every agent listed
+        else:
+            per_info = per_info[~last.done]  # API 1.x: one for each deciding agent
         self._decision += 1
-        self._call(self._env.step)
-        decision, terminal = self._env.get_steps(self.behavior_name)
+        self._call(lambda: self._env.send_actions(self.behavior_name, per_info))
 
+    def step_wait(self) -> ArmStep:
+        """The step :meth:`step_async` began."""
+        infos = self._last = self._call(
+            lambda: self._env.receive_step(self.behavior_name, self.obs_dim)
+        )
+        rows = self._rows(infos.ids)
+        step, seen = arm_step(infos, rows, self.num_arms, self.obs_dim)
         n = self.num_arms
-        obs = np.zeros((n, self.obs_dim), dtype=np.float32)
-        reward = np.zeros(n, dtype=np.float32)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        seen = np.zeros(n, dtype=bool)
-        if len(decision):
-            d_rows = self._rows(decision.agent_id)
-            obs[d_rows] = self._flat(decision.obs)
-            reward[d_rows] = decision.reward
-            seen[d_rows] = True
-        if len(terminal):  # terminal data wins over a restart in the same message
-            t_rows = self._rows(terminal.agent_id)
-            obs[t_rows] = self._flat(terminal.obs)
-            reward[t_rows] = terminal.reward
-            truncated[t_rows] = terminal.interrupted
-            terminated[t_rows] = ~terminal.interrupted
-            seen[t_rows] = True
         if not seen.all():
             missing = [self.agent_ids[i] for i in np.flatnonzero(~seen)]
             what = "no agents" if len(missing) == n else f"no step for agent {missing[0]!r}"
@@ -224,7 +219,7 @@ class UnityReacher(StepsAtOnce):
                 f"{self.name} sent {what} (behavior {self.behavior_name!r}) at decision "
                 f"{self._decision} of its episode"
             )
-        ended = terminated | truncated
+        ended = step.terminated | step.truncated
         if ended.any():
             if not ended.all():
                 raise EnvironmentFault(
@@ -234,8 +229,12 @@ class UnityReacher(StepsAtOnce):
                 )
             self._done[:] = True
             # Unity restarted them at once: their next episode's first observations
-            self._next_obs = self._decision_obs(require_all=False)
-        return ArmStep(obs, reward, terminated, truncated)
+            deciding = ~infos.done
+            if deciding.sum() == n and len(np.unique(rows[deciding])) == n:
+                self._next_obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+                self._next_obs[rows[deciding]] = infos.obs[deciding]
+                self._last = deciding_only(infos)
+        return step
 
     def close(self) -> None:
         if self._env is not None:
@@ -249,41 +248,25 @@ class UnityReacher(StepsAtOnce):
 
     def restart(self) -> str | None:
         """Close whatever is left of the build and launch it again (after a crash). If another
-        process took the port meanwhile, wait up to :data:`PORT_WAIT` seconds for it, then move
-        to the next free worker id; the returned note says so (None when nothing moved). The
-        Editor is never relaunched: that raises :class:`EditorStopped`."""
+        process took the port meanwhile, wait for it a while, then move to the next free
+        worker id (:func:`~unity_env.trainer_side.launch.launch_on_a_free_port`); the returned
+        note says so (None when nothing moved). The Editor is never relaunched: that raises
+        :class:`EditorStopped`."""
         if self.editor:
             raise EditorStopped(f"{self.name} cannot be started again by the trainer; "
-                                f"{self._play_again}")  # fmt: skip
+                                f"{PLAY_AGAIN}")  # fmt: skip
         if self._env is not None:
             with contextlib.suppress(Exception):  # what is left of it
                 self._env.shut_down(0)
         self._env = None
         self._params_to_send = self.params.as_dict()
-        deadline = time.monotonic() + PORT_WAIT
-        while True:
-            try:
-                self._launch()
-                return None
-            except PortTaken:
-                if time.monotonic() > deadline:
-                    break
-                time.sleep(0.5)
-        taken = self.base_port + self.worker_id
-        for worker_id in range(self.worker_id + 1, self.worker_id + 1 + MOVES):
+
+        def launch_at(worker_id: int) -> None:
             self.worker_id = worker_id
-            try:
-                self._launch()
-            except PortTaken:
-                continue
-            return (
-                f"port {taken} was taken by another process while the build was down; moved "
-                f"to worker id {worker_id} (port {self.base_port + worker_id})"
-            )
-        raise PortTaken(
-            f"ports {taken}-{self.base_port + self.worker_id} are all taken; the build cannot "
-            "be restarted (pass another --base-port and --resume)"
-        )
+            self._launch()
+
+        self.worker_id, note = launch_on_a_free_port(launch_at, self.base_port, self.worker_id)
+        return note
 
     # -- internals -------------------------------------------------------------------------
 
@@ -318,10 +301,6 @@ class UnityReacher(StepsAtOnce):
         self.about = started(self.about, self._env, self.params.as_dict())
         self._done = np.ones(self.num_arms, dtype=bool)
 
-    @property
-    def _play_again(self) -> str:
-        return "press Play in the Unity Editor again, then run the same command with --resume"
-
     def _read_spec(self) -> None:
         spec = read_spec(self.name, self._env)
         if self.launches > 1 and spec.text != self._spec:  # a relaunch: the same build?
@@ -334,19 +313,27 @@ class UnityReacher(StepsAtOnce):
         self.behavior_name, self.obs_dim, self.act_dim = spec.behavior, spec.obs_dim, spec.act_dim
         stack, rest = divmod(self.obs_dim, OBS_DIM)
         self.obs_scale = np.tile(OBS_SCALE, stack) if rest == 0 else np.ones(self.obs_dim)
-        self._row_of = {agent_id: row for row, agent_id in enumerate(spec.ids)}
+        self._ids = np.array(spec.ids, dtype=np.int64)  # sorted: an arm's row is its index
+        self._rows_of: tuple[np.ndarray | None, np.ndarray] = (None, self._ids)
         self.agent_ids = tuple(f"{self.behavior_name}?agent_id={i}" for i in spec.ids)
 
     def _rows(self, agent_ids: np.ndarray) -> np.ndarray:
-        try:
-            return np.array([self._row_of[int(i)] for i in agent_ids], dtype=np.int64)
-        except KeyError as error:
-            raise UnityBuildError(f"the build sent an unknown agent id {error.args[0]}") from None
-
-    def _flat(self, obs_list: list[np.ndarray]) -> np.ndarray:
-        return np.concatenate([o.reshape(len(o), -1) for o in obs_list], axis=1)
+        """The arm row of each agent id (the ids are kept sorted: one search for all); the
+        same ids as the last call's (its array, as a step's two halves ask) are not searched."""
+        if agent_ids is self._rows_of[0]:
+            return self._rows_of[1]
+        rows = np.searchsorted(self._ids, agent_ids)
+        known = (rows < len(self._ids)) & (self._ids[np.minimum(rows, len(self._ids) - 1)]
+                                           == agent_ids)  # fmt: skip
+        if not known.all():
+            unknown = int(np.asarray(agent_ids)[np.flatnonzero(~known)[0]])
+            raise UnityBuildError(f"the build sent an unknown agent id {unknown}")
+        self._rows_of = (agent_ids, rows)
+        return rows
 
     def _decision_obs(self, require_all: bool) -> np.ndarray | None:
+        """After a reset: every arm's first observation (None if not all arms decide), and
+        the agents the build listed (what the next actions go by)."""
         decision, _ = self._env.get_steps(self.behavior_name)
         if len(decision) != self.num_arms:
             if require_all:
@@ -354,8 +341,12 @@ class UnityReacher(StepsAtOnce):
                     f"expected a decision from all {self.num_arms} arms, got {len(decision)}"
                 )
             return None
+        flat = np.concatenate([o.reshape(len(o), -1) for o in decision.obs], axis=1)
+        no = np.zeros(len(decision), bool)
+        self._last = AgentInfos(np.asarray(decision.agent_id, np.int64), flat,
+                                np.asarray(decision.reward, np.float32), no, no)  # fmt: skip
         obs = np.zeros((self.num_arms, self.obs_dim), dtype=np.float32)
-        obs[self._rows(decision.agent_id)] = self._flat(decision.obs)
+        obs[self._rows(self._last.ids)] = flat
         return obs
 
     def _send_params(self) -> None:
@@ -365,25 +356,30 @@ class UnityReacher(StepsAtOnce):
             raise UnityBuildError(f"{self.name} {unknown}") from None
         self._params_to_send = {}
 
-    def _call(self, fn) -> None:
+    def _where(self) -> tuple[str, str]:
+        """When the build failed, and where its log is, for messages."""
+        return (f"at decision {self._decision} of its episode",
+                f" (its log: {self.log_path})" if self.log_path else "")  # fmt: skip
+
+    def _call(self, fn: Callable[[], Any]) -> Any:
         """Call into the build; a dead or silent build becomes :class:`BuildCrashed`, one
         that exited by itself :class:`BuildExited`, NaN or Inf in what it sent
         :class:`BadValues`."""
-        where = f" (its log: {self.log_path})" if self.log_path else ""
-        at = f"at decision {self._decision} of its episode"
         try:
-            fn()
+            return fn()
         except BadValues as error:
+            at, where = self._where()
             if self.editor:
-                raise EditorStopped(f"{self.name} sent {error} {at}; {self._play_again}"
+                raise EditorStopped(f"{self.name} sent {error} {at}; {PLAY_AGAIN}"
                                     ) from None  # fmt: skip
             raise BadValues(f"{self.name} sent {error} {at}{where}") from None
         except (UnityCommunicatorStoppedException, UnityEnvironmentException,
                 UnityTimeOutException) as error:  # fmt: skip
+            at, where = self._where()
             if self.editor:
                 raise EditorStopped(
                     f"{self.name} stopped playing {at} (Stop was pressed, or the Editor closed "
-                    f"or stopped answering: {error}); {self._play_again}"
+                    f"or stopped answering: {error}); {PLAY_AGAIN}"
                 ) from None
             process = self._env.process
             if process is not None and process.poll() == 0:
