@@ -13,13 +13,16 @@ from typing import ClassVar
 
 import numpy as np
 from mlagents_envs.communicator_objects.command_pb2 import QUIT, RESET, STEP
-from mlagents_envs.communicator_objects.observation_pb2 import NONE, ObservationProto
 from mlagents_envs.communicator_objects.unity_message_pb2 import UnityMessageProto
+from mlagents_envs.communicator_objects.unity_rl_initialization_output_pb2 import (
+    UnityRLInitializationOutputProto,
+)
 from mlagents_envs.side_channel import IncomingMessage, SideChannel
 from mlagents_envs.side_channel.side_channel_manager import SideChannelManager
 
 from unity_env.player_side.loop import PlayerLoop, log
 from unity_env.spec import ACT_DIM, BEHAVIOR_NAME, EnvParams
+from unity_env.wire import encode
 
 COMMUNICATION_VERSION = "1.5.0"
 
@@ -101,14 +104,9 @@ class Api1Player(PlayerLoop):
         self.parameters = EnvironmentParametersReceiver()
         self.channels = SideChannelManager([self.engine, self.parameters, AnalyticsReceiver()])
         self.sent_brain = False
-        # what every arm's observation carries besides its floats (a vector sensor)
-        self.observation_header = ObservationProto(
-            shape=[self.env.obs_dim],
-            compression_type=NONE,
-            dimension_properties=[1],  # DimensionProperty.NONE
-            observation_type=0,  # ObservationType.DEFAULT
-            name=f"VectorSensor_size{self.env.obs_dim}",
-        )
+        # every arm's observation: a vector sensor (shape [33], no compression, dimension
+        # property NONE, observation type DEFAULT), named as Unity names it
+        self.sensor_name = f"VectorSensor_size{self.env.obs_dim}"
 
     def _initialized(self, unity_input) -> None:
         self.seed = int(unity_input.rl_initialization_input.seed)
@@ -151,26 +149,17 @@ class Api1Player(PlayerLoop):
         caps.multiAgentGroups = True
         return message
 
-    def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> UnityMessageProto:
-        """A message with one AgentInfoProto per arm for each ``(obs, reward, done)`` group."""
-        message = UnityMessageProto()
-        message.header.status = 200
-        output = message.unity_output
-        infos = output.rl_output.agentInfos[BEHAVIOR_NAME].value
-        for obs, reward, done in groups:
-            rows, rewards = obs.tolist(), reward.tolist()  # one conversion, not one per arm
-            for arm, agent_id in enumerate(self.ids):
-                info = infos.add(reward=rewards[arm], done=done, max_step_reached=done, id=agent_id)
-                observation = info.observations.add()
-                observation.CopyFrom(self.observation_header)
-                observation.float_data.data.extend(rows[arm])
-        if not self.sent_brain:  # the first message with agents says what they are
-            brain = output.rl_initialization_output.brain_parameters.add()
-            brain.brain_name = BEHAVIOR_NAME
-            brain.is_training = True
-            brain.action_spec.num_continuous_actions = ACT_DIM
-            self.sent_brain = True
-        return message
+    def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> bytes:
+        """A message with one AgentInfoProto per arm for each ``(obs, reward, done)`` group,
+        as its bytes (:mod:`unity_env.wire.encode`: protobuf's encoding, without its objects);
+        the first message with agents also says what they are."""
+        brain = b""
+        if not self.sent_brain:
+            init = UnityRLInitializationOutputProto()
+            spec = init.brain_parameters.add(brain_name=BEHAVIOR_NAME, is_training=True)
+            spec.action_spec.num_continuous_actions = ACT_DIM
+            brain, self.sent_brain = init.SerializeToString(), True
+        return encode.api1_agents(BEHAVIOR_NAME, groups, self.ids, self.sensor_name, brain)
 
     # -- the simulation --------------------------------------------------------------------
 
@@ -179,9 +168,14 @@ class Api1Player(PlayerLoop):
 
     def _step(self, rl_input) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         actions = np.zeros((len(self.ids), ACT_DIM), dtype=np.float32)
-        received = [list(a.continuous_actions) for a in rl_input.agent_actions[BEHAVIOR_NAME].value]
-        if received:  # in the order of the infos sent
-            actions[: len(received)] = np.array(received, dtype=np.float32)
+        received = rl_input.agent_actions[BEHAVIOR_NAME].value
+        if received:  # in the order of the infos sent; continuous_actions, field 6, packed
+            at_once = encode.floats_after(self.received, b"\x32" + encode.varint(4 * ACT_DIM),
+                                          len(received), ACT_DIM)  # fmt: skip
+            actions[: len(received)] = (
+                np.array([list(a.continuous_actions) for a in received], dtype=np.float32)
+                if at_once is None else at_once
+            )  # fmt: skip
         step = self.env.step(actions)
         self.obs = step.obs
         if not step.truncated.any():

@@ -36,12 +36,11 @@ import random
 import threading
 from pathlib import Path
 
-import grpc
 import numpy as np
 
 from unity_env.player_side.loop import PlayerLoop, log
 from unity_env.spec import ACT_DIM, MAX_DECISIONS, EnvParams
-from unity_env.wire import api4
+from unity_env.wire import api4, encode
 
 BRAIN = "ReacherBrain"  # the Udacity build's brain and reset parameters, with their defaults
 RESET_PARAMETERS = {"goal_size": 5.0, "goal_speed": 1.0}
@@ -70,11 +69,11 @@ class Api4Player(PlayerLoop):
         self.ids = [-i for i in random.sample(range(1_000, 1_000_000), num_arms)]
         self.actions = np.zeros((num_arms, ACT_DIM), dtype=np.float32)  # applied every step
 
-    def _not_connected(self, error: grpc.RpcError) -> int:
+    def _not_connected(self, error: Exception) -> int:
         log.error(NOT_CONNECTED)  # RpcCommunicator.Initialize's first call: once, never again
         return 1
 
-    def _gone(self, error: grpc.RpcError) -> int:
+    def _gone(self, error: Exception) -> int:
         if not self.started:  # the second start-up call: the Batcher's catch
             return self._not_connected(error)
         return super()._gone(error)
@@ -169,27 +168,24 @@ class Api4Player(PlayerLoop):
         except RuntimeError:
             return np.zeros(len(self.ids), dtype=np.float32)
 
-    def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> api4.UnityMessage:
-        message = api4.UnityMessage()
-        message.header.status = 200
-        output = message.unity_output.rl_output
-        infos = output.agentInfos[BRAIN].value
-        for obs, reward, done in groups:
-            rows, rewards = obs.tolist(), reward.tolist()
-            for arm, agent_id in enumerate(self.ids):
-                infos.add(stacked_vector_observation=rows[arm], reward=rewards[arm], done=done,
-                          max_step_reached=done, id=agent_id)  # fmt: skip
-        return message
+    def _agents_message(self, *groups: tuple[np.ndarray, np.ndarray, bool]) -> bytes:
+        """One AgentInfoProto per agent for each ``(obs, reward, done)`` group, as the
+        message's bytes (:mod:`unity_env.wire.encode`)."""
+        return encode.api4_agents(BRAIN, groups, self.ids)
 
     def _step(self, rl_input) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         received = rl_input.agent_actions[BRAIN].value
         if len(received):  # Batcher: by index, one per agent of the last message
-            for arm in range(len(self.ids)):
-                if arm >= len(received):
-                    log.error("ArgumentOutOfRangeException in Batcher.SendBatchedMessageHelper: "
-                              "%d actions for %d agents", len(received), len(self.ids))  # fmt: skip
-                    break
-                self.actions[arm] = received[arm].vector_actions
+            values = encode.floats_after(
+                self.received, b"\x0a" + encode.varint(4 * ACT_DIM), len(received), ACT_DIM
+            )  # vector_actions (1), packed
+            if values is None:
+                values = np.array([list(a.vector_actions) for a in received], np.float32)
+            used = min(len(received), len(self.ids))
+            self.actions[:used] = values[:used]
+            if used < len(self.ids):
+                log.error("ArgumentOutOfRangeException in Batcher.SendBatchedMessageHelper: "
+                          "%d actions for %d agents", len(received), len(self.ids))  # fmt: skip
         step = self.env.step(self.actions)
         self.obs = step.obs
         if not step.truncated.any():

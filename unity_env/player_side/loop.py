@@ -18,9 +18,9 @@ from __future__ import annotations
 import logging
 from typing import Any, ClassVar
 
-import grpc
 import numpy as np
 
+from unity_env.player_side.http2 import Exchange, TrainerGone
 from unity_env.spec import MAX_DECISIONS
 from unity_env.standin import StandinReacher
 
@@ -57,36 +57,33 @@ class PlayerLoop:
         self.ids = list(range(num_arms))
         self.obs = np.zeros((num_arms, self.env.obs_dim), dtype=np.float32)
         self.seed: int | None = None
+        self.received = b""  # the last command's bytes
 
     def run(self, connect_timeout: float = 30.0) -> int:
-        channel = grpc.insecure_channel(f"localhost:{self.port}")
-        if self.WAITS_FOR_TRAINER:
-            try:
-                grpc.channel_ready_future(channel).result(timeout=connect_timeout)
-            except grpc.FutureTimeoutError:
-                log.error("no trainer listening on localhost:%d", self.port)
-                return 1
-            log.info("connected to localhost:%d", self.port)
-        exchange = channel.unary_unary(
-            self.METHOD,
-            request_serializer=self.Message.SerializeToString,
-            response_deserializer=self.Message.FromString,
-        )
+        try:  # a current player waits for the trainer's port; a 0.4 player tries once
+            exchange = Exchange(self.port, self.METHOD,
+                                connect_timeout if self.WAITS_FOR_TRAINER else None)  # fmt: skip
+        except TrainerGone as error:
+            return self._not_connected(error)
+        log.info("connected to localhost:%d", self.port)
         try:
             try:
-                reply = exchange(self._initialization_message())
-            except grpc.RpcError as error:
+                first = exchange(_serialized(self._initialization_message()))
+            except TrainerGone as error:
                 return self._not_connected(error)
-            self._initialized(reply.unity_input)
-            message = self.Message()
-            message.header.status = 200  # the second, empty message of the handshake
+            self._initialized(self.Message.FromString(first or b"").unity_input)
+            message: Any = _STATUS_200  # the second, empty message of the handshake
             while True:
                 try:
-                    reply = exchange(message)
-                except grpc.RpcError as error:
+                    answer = exchange(_serialized(message))
+                except TrainerGone as error:
                     return self._gone(error)
+                if answer is None:
+                    return self._gone(TrainerGone("the call ended without an answer"))
+                reply = self.Message.FromString(answer)
                 if reply.header.status != 200:
                     return self._closed(reply.header.status)
+                self.received = answer  # the command's bytes, where its actions are read
                 message = self._answer(reply.unity_input)
                 if message is None:
                     return 0
@@ -95,10 +92,12 @@ class PlayerLoop:
             goodbye = self.Message()
             goodbye.header.status = 400  # what the Editor's Academy sends as Play mode ends
             try:
-                exchange(goodbye, timeout=5.0)
-            except grpc.RpcError:
+                exchange(goodbye.SerializeToString())
+            except TrainerGone:
                 pass
             return 0
+        finally:
+            exchange.close()
 
     # -- what a protocol gives -------------------------------------------------------------
 
@@ -112,12 +111,12 @@ class PlayerLoop:
         """The message that answers the trainer's command (None: it said quit)."""
         raise NotImplementedError
 
-    def _not_connected(self, error: grpc.RpcError) -> int:
-        log.error("the trainer did not answer (%s)", error.code())
+    def _not_connected(self, error: Exception) -> int:
+        log.error("no trainer listening on localhost:%d (%s)", self.port, error)
         return 1
 
-    def _gone(self, error: grpc.RpcError) -> int:
-        log.info("trainer went away (%s); exiting", error.code())
+    def _gone(self, error: Exception) -> int:
+        log.info("trainer went away (%s); exiting", error)
         return 0
 
     def _closed(self, status: int) -> int:
@@ -134,3 +133,11 @@ class PlayerLoop:
 
     def _parameter_values(self) -> dict[str, float]:
         raise NotImplementedError
+
+
+_STATUS_200 = b"\x0a\x03\x08\xc8\x01"  # a UnityMessage of either protocol: header {status: 200}
+
+
+def _serialized(message: Any) -> bytes:
+    """A message's bytes (it may be its bytes already: :mod:`unity_env.wire.encode`)."""
+    return message if isinstance(message, bytes) else message.SerializeToString()
