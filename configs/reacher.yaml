@@ -68,8 +68,8 @@ train:
   torch_threads: 0       # 0: one per free core, adapting to the load; N: fixed
   reproducibility: machine  # machine: each CPU's fastest paths, the same curve on this machine;
                             # every_cpu: the same curve on every x86-64 CPU with AVX2 (slower)
-  pipeline: auto         # step the env while the learner learns; auto: builds, --num-envs > 1,
-                         # on more than 2 cores
+  pipeline: auto         # step the env while the learner learns; auto: one stand-in off, a
+                         # build or --num-envs > 1 measured (one learning episode each way)
   initialize_from: null  # a run id or folder: the networks start from its last checkpoint
   resume: false          # false | true | auto (as --resume, --resume auto; the flag wins)
 

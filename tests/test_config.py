@@ -5,7 +5,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-import reacher_agent.config as config_module
 from reacher_agent.config import (
     Config,
     ConfigError,
@@ -136,21 +135,17 @@ def test_a_bare_yaml_off_means_off():
 
 
 @pytest.mark.parametrize(
-    ("env", "pipeline", "cores", "pipelined"),
+    ("env", "pipeline", "pipelined"),
     [
-        ({}, "auto", 8, False),  # one stand-in, in the learner's process
-        ({"kind": "unity"}, "auto", 8, True),  # a build: its client in a process of its own
-        ({"num_envs": 2}, "auto", 8, True),
-        ({"kind": "unity"}, "auto", 2, False),  # no core for it beside the learner's two
-        ({"num_envs": 2}, "auto", 2, False),
-        ({}, True, 2, True),
-        ({"kind": "unity"}, False, 8, False),
+        ({}, "auto", False),  # one stand-in, in the learner's process
+        ({"kind": "unity"}, "auto", None),  # a build: measured in the run
+        ({"num_envs": 2}, "auto", None),
+        ({}, True, True),
+        ({"kind": "unity"}, False, False),
+        ({"kind": "unity"}, True, True),
     ],
 )
-def test_pipeline_auto_is_on_where_the_environment_has_processes_and_a_core_of_its_own(
-    env, pipeline, cores, pipelined, monkeypatch
-):
-    monkeypatch.setattr(config_module, "usable_cpus", lambda: cores)
+def test_pipeline_auto_is_measured_where_the_environment_steps_apart(env, pipeline, pipelined):
     config = build_config({"env": env, "train": {"pipeline": pipeline}})
     assert config.pipelined is pipelined
 

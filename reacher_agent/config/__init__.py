@@ -34,7 +34,6 @@ from reacher_agent.config.strict import (
     Section,
     UnitInterval,
 )
-from reacher_agent.host.cpus import usable_cpus
 
 
 class ConfigError(ValueError):
@@ -111,9 +110,10 @@ class TrainConfig(Section):
     # machine for any load. every_cpu: the same curve on every x86-64 CPU with AVX2, Intel or
     # AMD, slower and on one thread (reacher_agent.host.cpu_paths says which paths and why)
     reproducibility: Literal["machine", "every_cpu"] = "machine"
-    # step the environment while the learner makes the updates due after the decision before
-    # (one update of policy lag; the same seed still gives the same curve). auto: where the
-    # environment runs in processes of its own anyway (a Unity build, --num-envs above 1)
+    # step the environment while the learner stores the decision before and makes its updates
+    # (one update of policy lag; the same seed still gives the same curve). auto: off for one
+    # stand-in; for a build or --num-envs above 1, measured: one learning episode each way,
+    # the faster kept (its "pipeline" record says which)
     pipeline: bool | Literal["auto"] = "auto"
     # a run id (in the same results folder) or a run folder: the networks start from its last
     # checkpoint, as mlagents-learn --initialize-from; the rest of the run starts fresh
@@ -268,14 +268,14 @@ class Config(Section):
         return self.profiling.warnings
 
     @property
-    def pipelined(self) -> bool:
-        """``train.pipeline``, with auto resolved: on where the environment runs in processes of
-        its own anyway (a build, ``env.num_envs`` above 1) and has a core beside the learner's
-        two threads (:func:`usable_cpus` above 2); off for one stand-in, and on 2 cores, where
-        a pipelined build took 0.97-1.14x (docs/benchmarks, "The update budget")."""
+    def pipelined(self) -> bool | None:
+        """``train.pipeline``, with auto resolved: measured (None) where the environment steps
+        apart from the learner anyway (a build, the Editor, ``env.num_envs`` above 1:
+        :mod:`reacher_agent.training.pipeline`); off for one stand-in, which steps in the
+        learner's process (in a process of its own, on 2 cores, it took 0.97-1.14x the time:
+        docs/benchmarks, "The update budget")."""
         if self.train.pipeline == "auto":
-            own_processes = self.env.kind == "unity" or self.env.num_envs > 1
-            return own_processes and usable_cpus() > 2
+            return None if self.env.kind == "unity" or self.env.num_envs > 1 else False
         return self.train.pipeline
 
 

@@ -45,6 +45,31 @@ class RoundResult(NamedTuple):
     eval_decisions: int
     eval_time: float
 
+    def record(self, variant: str, env_params: dict[str, float] | None = None) -> dict[str, Any]:
+        """The round's ``profiling`` record (``env_params``: the varying parameters' values,
+        the same for all the round's episodes)."""
+        v = self.vote
+        scores = {name: [round(x, 4) for x in means] for name, means in v.voter_means.items()}
+        summary = ", ".join(
+            f"{name} {v.overall_means[name]:.2f} ({v.ballots[name]} votes)" for name in v.ballots
+        )
+        return {
+            "event": "profiling",
+            "round": self.round,
+            "episode": self.episode,
+            "variant": variant,
+            "lambda": self.lam,
+            "scores": scores,
+            "ballots": v.ballots,
+            "winner": v.winner,
+            "eval_episodes": self.eval_episodes,
+            "eval_time": self.eval_time,
+            **({"env_params": env_params} if env_params is not None else {}),
+            "message": f"profiling round {self.round} at episode {self.episode}: {summary} "
+            f"-> {v.winner} (lambda {self.lam:.3f}, {self.eval_episodes} eval episodes, "
+            f"{self.eval_time:.1f}s)",
+        }
+
 
 class RewardProfiler:
     """Runs profiling rounds every ``every_episodes`` training episodes.

@@ -1,5 +1,4 @@
-"""How many CPUs this process may use (what the thread governor and ``train.pipeline: auto``
-weigh)."""
+"""How many CPUs this process may use (what the thread governor weighs)."""
 
 from __future__ import annotations
 

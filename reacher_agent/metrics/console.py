@@ -11,6 +11,7 @@ from tqdm import tqdm
 # the events whose message the terminal shows (besides the episodes)
 SHOWN = (
     "solved", "checkpoint", "interrupted", "note", "host", "environment", "profiling", "lesson",
+    "pipeline",
 )  # fmt: skip
 
 

@@ -28,14 +28,15 @@ def make_arms_env(
     config: Config, log_folder: Path | None = None, pipelined: bool = False, port: Any = None
 ) -> ArmsEnv:
     """The environment of ``config``: one, or ``env.num_envs`` stepped together, each in a
-    process of its own (builds at worker ids ``worker_id`` on; one too when ``pipelined``, so
-    that it steps beside the learner); a Unity build writes its log into ``log_folder``. The
-    Unity Editor stays in this process, on ``port`` if the command opened it already
-    (:class:`unity_env.trainer_side.port.PlayerPort`): its port is this process's."""
+    process of its own (builds at worker ids ``worker_id`` on); a Unity build writes its log
+    into ``log_folder``. One build (or the Unity Editor) is the client of a player that runs
+    apart already, and steps beside the learner from this process; one stand-in runs in a
+    process of its own when ``pipelined``, so that it steps beside the learner. The Editor
+    uses ``port`` if the command opened it already
+    (:class:`unity_env.trainer_side.port.PlayerPort`)."""
     e = config.env
     editor = e.kind == "unity" and e.unity.binary is None
-    if editor or (e.num_envs == 1 and not pipelined):
-        # pipelined, the Editor steps in its turn: the schedule (and the curve) are the same
+    if editor or (e.num_envs == 1 and (e.kind == "unity" or not pipelined)):
         kind, kwargs = env_spec(config, 0, log_folder)
         return make_env(kind, **kwargs, **({"port": port} if editor else {})).arms
     kind = "build" if e.kind == "unity" else "stand-in"

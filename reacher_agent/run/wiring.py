@@ -162,7 +162,9 @@ def build_run(
     device = resolve_device(config.ddpg.device)
     seed, d = config.train.seed, config.ddpg
 
-    env = make_arms_env(config, log_folder=paths.logs, pipelined=config.pipelined, port=editor_port)
+    env = make_arms_env(
+        config, log_folder=paths.logs, pipelined=config.pipelined is True, port=editor_port
+    )
     sinks: Sinks | None = None
     try:
         learner = Learner(d, env.obs_dim, env.act_dim, env.obs_scale, device, seed)

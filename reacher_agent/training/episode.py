@@ -9,15 +9,17 @@ decision's transitions to ``learning``, which is one of two explicit kinds:
 
 It is one loop, with the environment's step in two halves (``step_async``, ``step_wait``: an
 environment of this process steps at once, in the first), and two schedules of the updates.
-Unpipelined, the updates due after decision t are made once its step is stored. Pipelined
-(``train.pipeline``), they are made between decision t+1's two halves, while the environment
-(in a process of its own) steps, with the actions the actor chose before those updates: one
-update of policy lag, as ``mlagents-learn``'s threaded trainers and asynchronous actor-learner
-designs have. It is a schedule, not a race: which parameters act at each decision and which
-transitions each update may sample are fixed (the replay holds exactly what it holds without
-the pipeline), so a seed still gives one curve. Every decision waits for its step and its
-updates; an episode ends with its last updates done, so what happens between episodes
-(profiling rounds, checkpoints) sees the same state either way.
+Unpipelined, decision t's transitions are stored and the updates due after it made once its
+step is back. Pipelined (``train.pipeline``), they are stored and made between decision t+1's
+two halves, while the environment (a build, or a process of its own) steps, with the actions
+the actor chose before them: one update of policy lag, as ``mlagents-learn``'s threaded
+trainers and asynchronous actor-learner designs have (and a running observation normalization
+counts decision t's observations after the actor used them). It is a schedule, not a race:
+which parameters act at each decision and which transitions each update may sample are fixed
+(the replay holds exactly what it holds without the pipeline), so a seed still gives one curve.
+Every decision waits for its step and its updates; an episode ends with its last transitions
+stored and its updates done, so what happens between episodes (profiling rounds, checkpoints)
+sees the same state either way.
 """
 
 from __future__ import annotations
@@ -165,7 +167,7 @@ def run_episode(
 
     ``on_step`` sees each observation ``[n_arms, obs_dim]`` (for example to draw it);
     ``options`` sets environment parameters for this episode (``env.reset``'s); ``pipelined``,
-    the updates due after each decision are made while the next one steps (the module's
+    each decision is stored and its updates made while the next one steps (the module's
     docstring has the schedule). ``env_time`` is the time spent in the step's two halves, the
     updates between them not counted.
     """
@@ -173,20 +175,21 @@ def run_episode(
     obs, result = _start_episode(env, policy, seed, options, learning)
     scores = result.scores
     losses: list[dict] = []
-    due = 0  # updates due after the decision before, not made yet (pipelined)
+    pending: tuple[np.ndarray, np.ndarray, ArmStep] | None = None  # pipelined: not stored yet
     while True:
         t0 = clock()
-        actions = policy(obs)  # pipelined: the actor before the updates due
+        actions = policy(obs)  # pipelined: before the decision before is stored and learned
         t1 = clock()
         env.step_async(actions)
         t2 = clock()
-        if due:  # pipelined: the updates due after the decision before, beside the step
+        if pending is not None:  # pipelined: the decision before, beside the step
             try:
-                losses += learning.learn(due)
+                losses += learning.learn(learning.store(*pending))
             except BaseException:  # a stop signal: collect the step first, its result is not kept
                 with contextlib.suppress(Exception):
                     env.step_wait()
                 raise
+            pending = None
             result.learn_time += clock() - t2
         t3 = clock()
         step = env.step_wait()
@@ -197,20 +200,19 @@ def run_episode(
         scores += step.reward
         if on_step is not None:
             on_step(step.obs)
-        if learning is not None:
+        if learning is not None and pipelined:
+            pending = (obs, actions, step)
+        elif learning is not None:
             t5 = clock()
-            due = learning.store(obs, actions, step)
-            if not pipelined:
-                losses += learning.learn(due)
-                due = 0
+            losses += learning.learn(learning.store(obs, actions, step))
             if isinstance(learning, StoreAndLearn):  # learning's time: storing and updating
                 result.learn_time += clock() - t5
         if (step.terminated | step.truncated).all():
             break
         obs = step.obs
-    if due:
+    if pending is not None:
         t6 = clock()
-        losses += learning.learn(due)  # the episode ends with all its updates made
+        losses += learning.learn(learning.store(*pending))  # the episode ends with all stored
         result.learn_time += clock() - t6
     result.updates = len(losses)
     result.losses = _mean_losses(losses)

@@ -28,6 +28,7 @@ from reacher_agent.consensus import RewardProfiler, RoundResult
 from reacher_agent.metrics import MetricsSink
 from reacher_agent.metrics.jsonl import JsonlSink
 from reacher_agent.training.episode import EpisodeResult, StoreAndLearn, run_episode
+from reacher_agent.training.pipeline import PipelineChoice
 from reacher_agent.training.streams import episode_seed
 from unity_env.arms import ArmsEnv
 from unity_env.errors import EnvironmentFault
@@ -52,7 +53,7 @@ class TrainSettings(NamedTuple):
     max_restarts: int  # a crashed environment is restarted this often per run
     frames_every: int | None  # decisions between drawn frames (None: no frames)
     draw_every: int  # the first episode and every this many after it are drawn
-    pipeline: bool = False  # the environment steps while the learner learns
+    pipeline: bool | None = False  # the environment steps while the learner learns (None: measure)
 
     @classmethod
     def from_config(cls, config: Config) -> TrainSettings:
@@ -142,6 +143,7 @@ class Trainer:
         self.final = final
         self.torch_threads = torch_threads
         self.restarts = Restarts(env, settings.max_restarts, self._note)
+        self.pipeline = PipelineChoice(settings.pipeline)
         self.progress = Progress()
         self.last_checkpoint: Path | None = None
         self._last_checkpoint_episode: int | None = None
@@ -186,6 +188,8 @@ class Trainer:
         """Play (and learn from) the next training episode; report it."""
         episode = self.progress.episode + 1
         params = self.conditions.episode(episode) if self.conditions is not None else None
+        learning = not self.learning.warming_up
+        pipelined = self.pipeline.episode(learning)
 
         def play() -> tuple[EpisodeResult, float]:
             started = time.perf_counter()
@@ -197,7 +201,7 @@ class Trainer:
                 self.learning,
                 on_step=self._frames(episode, params),
                 options=params,
-                pipelined=self.settings.pipeline,
+                pipelined=pipelined,
             )
             return result, started
 
@@ -207,6 +211,8 @@ class Trainer:
         self.progress.decisions += result.decisions
         self.progress.wall_time += episode_time
         trailing = self._report_episode(result, episode_time, params)
+        if choice := self.pipeline.measured(pipelined, learning, episode_time, result.decisions):
+            self.sinks.write(choice)
         self.learning.episode_scored(float(result.scores.mean()))
         self._check_solved(trailing)
         if self.conditions is not None:
@@ -267,6 +273,7 @@ class Trainer:
             "policy": self.policy.state_dict(),
             "learning": self.learning.state_dict(),
             "profiler": self.profiler.state_dict(),
+            "pipeline": self.pipeline.state_dict(),
             **({"conditions": self.conditions.state_dict()} if self.conditions is not None else {}),
         }
 
@@ -277,6 +284,7 @@ class Trainer:
         self.policy.load_state_dict(state["policy"])
         self.profiler.load_state_dict(state["profiler"])
         self.learning.load_state_dict(state["learning"])
+        self.pipeline.load_state_dict(state.get("pipeline", {}))  # checkpoints before auto's
         if self.conditions is not None:  # a checkpoint of a run with fixed parameters has none
             self.conditions.load_state_dict(state.get("conditions", {}))
         own = state["trainer"]
@@ -323,12 +331,13 @@ class Trainer:
                 "torch_threads": self.torch_threads() if self.torch_threads else None,
                 # the values of the parameters that vary, and the curricula's lessons
                 **({"env_params": params} if params is not None else {}),
-                **({"lessons": lessons} if (lessons := self._lessons()) else {}),
+                **({"lessons": lessons} if (lessons := self._lesson_numbers) else {}),
             }
         )
         return trailing
 
-    def _lessons(self) -> dict[str, int]:
+    @property
+    def _lesson_numbers(self) -> dict[str, int]:
         return self.conditions.lesson_numbers() if self.conditions is not None else {}
 
     def _check_solved(self, trailing: float) -> None:
@@ -350,30 +359,8 @@ class Trainer:
             )
 
     def _report_round(self, r: RoundResult) -> None:
-        v = r.vote
-        scores = {name: [round(x, 4) for x in means] for name, means in v.voter_means.items()}
-        summary = ", ".join(
-            f"{name} {v.overall_means[name]:.2f} ({v.ballots[name]} votes)" for name in v.ballots
-        )
-        self.sinks.write(
-            {
-                "event": "profiling",
-                "round": r.round,
-                "episode": r.episode,
-                "variant": self.profiler.variant,
-                "lambda": r.lam,
-                "scores": scores,
-                "ballots": v.ballots,
-                "winner": v.winner,
-                "eval_episodes": r.eval_episodes,
-                "eval_time": r.eval_time,
-                # the varying parameters' values, the same for all the round's episodes
-                **({"env_params": self.conditions.round(r.round)} if self.conditions else {}),
-                "message": f"profiling round {r.round} at episode {r.episode}: {summary} "
-                f"-> {v.winner} (lambda {r.lam:.3f}, {r.eval_episodes} eval episodes, "
-                f"{r.eval_time:.1f}s)",
-            }
-        )
+        params = self.conditions.round(r.round) if self.conditions else None
+        self.sinks.write(r.record(self.profiler.variant, params))
 
     def _frames(
         self, episode: int, params: dict[str, float] | None = None
