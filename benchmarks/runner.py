@@ -41,7 +41,10 @@ def setting_values(setting: str) -> list[str]:
     ``-bBATCH`` (``ddpg.batch_size``), ``-hSIZES`` (the hidden layers of actor and critic,
     ``h256x128``), ``-nN`` (``ddpg.n_step``), ``-tTAU`` (``ddpg.tau``) and ``-eE``
     (``ddpg.early_update_every``, with ``ddpg.early_score`` 30): ``4x1``,
-    ``4x1-b256-h128x128-n3``, ``8x1-b256-h128x128-n3-t0.02-e2``."""
+    ``4x1-b256-h128x128-n3``, ``8x1-b256-h128x128-n3-t0.02-e2`` (the default since 2026-12-25).
+    Without ``-t`` and ``-e`` a name means what every study's settings before those ran with,
+    whatever the default is now: tau 0.005 and no early schedule (so ``4x1-b256-h128x128-n3``
+    is the previous default, as in issue 48's records)."""
     match = SETTING.match(setting)
     if match is None:
         raise SystemExit(
@@ -55,10 +58,8 @@ def setting_values(setting: str) -> list[str]:
         sets += [f"ddpg.actor_hidden={sizes}", f"ddpg.critic_hidden={sizes}"]
     if match["n"]:
         sets.append(f"ddpg.n_step={match['n']}")
-    if match["tau"]:
-        sets.append(f"ddpg.tau={match['tau']}")
-    if match["early"]:
-        sets.append(f"ddpg.early_update_every={match['early']}")
+    sets.append(f"ddpg.tau={match['tau'] or 0.005}")
+    sets.append(f"ddpg.early_update_every={match['early'] or 'null'}")
     return sets
 
 

@@ -12,6 +12,7 @@ ddpg:
   batch_size: 128
   update_every: 1          # one update per decision
   gradient_steps: 1
+  early_update_every: null # the same throughout
   n_step: 1                # one-step targets
   buffer_size: 1000000
   tau: 0.005

@@ -35,19 +35,18 @@ ddpg:
   algorithm: ddpg        # ddpg | td3
   actor_hidden: [128, 128]   # the paper's [400, 300], made smaller by the size and n-step
   critic_hidden: [128, 128]  # study (docs/benchmarks); its table from here to ou_sigma, but for the batch
-  layer_norm: false      # a LayerNorm before each hidden ReLU (BRO, SimBa: high update ratios)
   actor_lr: 0.001
   critic_lr: 0.001
   gamma: 0.99
-  tau: 0.005
+  tau: 0.02             # the paper's 0.005 made faster by the first-30 study (docs/benchmarks)
   reward_scale: 1.0      # the learner trains on reward * reward_scale
   batch_size: 256        # the paper's 128, doubled with the update budget below (docs/benchmarks)
   buffer_size: 1000000
   learning_starts: 20000 # transitions before the first update; until then random actions
-  update_every: 4        # decisions between update rounds ...
-  gradient_steps: 1      # ... and gradient steps per round: 1 per 4 decisions (80 transitions)
-  early_update_every: null  # update rounds this often while the last episode scored below
-  early_score: 30.0         # early_score (null: update_every throughout)
+  update_every: 8        # decisions between update rounds ...
+  gradient_steps: 1      # ... and gradient steps per round: 1 per 8 decisions (160 transitions)
+  early_update_every: 2  # update rounds this often while the last episode scored below
+  early_score: 30.0      # early_score (null: update_every throughout; the first-30 study)
   n_step: 3              # decisions each target looks ahead, per arm, within an episode (the paper's 1)
   ou_theta: 0.15
   ou_sigma: 0.2          # in the first episode, then times ou_sigma_decay per episode,

@@ -25,18 +25,20 @@ def test_configs_reacher_yaml_holds_exactly_the_defaults():
 
 def test_defaults_are_the_papers_table_but_where_the_studies_chose():
     d = Config().ddpg
-    assert (d.actor_lr, d.critic_lr, d.buffer_size, d.tau, d.gamma, d.ou_sigma) == (
+    assert (d.actor_lr, d.critic_lr, d.buffer_size, d.gamma, d.ou_sigma) == (
         1e-3,
         1e-3,
         1_000_000,
-        0.005,
         0.99,
         0.2,
     )
-    # the paper's batch is 128; the update-budget study (docs/benchmarks) chose 256 every 4
-    assert (d.batch_size, d.update_every, d.gradient_steps) == (256, 4, 1)
+    # the paper's batch is 128; the update-budget study (docs/benchmarks) chose 256
+    assert (d.batch_size, d.gradient_steps) == (256, 1)
     # the paper's [400, 300] and one-step targets; the size and n-step study chose these
     assert (d.actor_hidden, d.critic_hidden, d.n_step) == ([128, 128], [128, 128], 3)
+    # the paper's tau 0.005 and the update budget's one update every 4 decisions; the first-30
+    # study chose tau 0.02, every 2 decisions while the last episode scored below 30, every 8 after
+    assert (d.tau, d.early_update_every, d.early_score, d.update_every) == (0.02, 2, 30.0, 8)
 
 
 def test_unknown_key_names_key_and_section():
@@ -183,7 +185,8 @@ def test_the_papers_preset_is_its_table_exactly():
     d, p = paper.ddpg, paper.profiling
     assert (d.actor_hidden, d.critic_hidden) == ([400, 300], [400, 300])
     assert (d.actor_lr, d.critic_lr, d.batch_size, d.buffer_size) == (1e-3, 1e-3, 128, 1_000_000)
-    assert (d.update_every, d.gradient_steps, d.n_step) == (1, 1, 1)  # one update per decision
+    # one update per decision, throughout
+    assert (d.update_every, d.gradient_steps, d.early_update_every, d.n_step) == (1, 1, None, 1)
     assert (d.tau, d.gamma) == (0.005, 0.99)
     # OU sigma 0.2 in every episode
     assert {
@@ -193,6 +196,17 @@ def test_the_papers_preset_is_its_table_exactly():
     # everything else is the default
     rest = {k: v for k, v in paper.to_dict().items() if k not in ("ddpg", "profiling")}
     assert rest == {k: v for k, v in Config().to_dict().items() if k not in ("ddpg", "profiling")}
+
+
+def test_the_previous_default_is_one_config_away():
+    previous = load_config(ROOT / "configs" / "previous-default.yaml")
+    d = previous.ddpg
+    assert (d.update_every, d.gradient_steps, d.early_update_every, d.tau) == (4, 1, None, 0.005)
+    # and nothing else differs from today's default
+    default = Config().to_dict()
+    differs = {(section, key) for section, values in previous.to_dict().items()
+               for key, value in values.items() if default[section][key] != value}  # fmt: skip
+    assert differs == {("ddpg", "update_every"), ("ddpg", "early_update_every"), ("ddpg", "tau")}
 
 
 def test_a_saved_config_from_before_a_key_keeps_the_value_its_run_computed_with():
@@ -209,3 +223,21 @@ def test_a_saved_config_from_before_a_key_keeps_the_value_its_run_computed_with(
     # report, the sweep summaries): the v1 run folder's, from before n_step
     v1 = ROOT / "tests" / "data" / "v1-run" / "config.yaml"
     assert build_config(read_run_config(v1)).ddpg.n_step == 1
+    # ddpg.early_update_every came off and became 2: a run saved before it updates as it did
+    del old["ddpg"]["early_update_every"]
+    assert build_config(saved_config(old)).ddpg.early_update_every is None
+    assert build_config(read_run_config(v1)).ddpg.early_update_every is None
+
+
+def test_a_saved_config_with_a_removed_key_reads_where_it_computed_as_runs_do_now():
+    # ddpg.layer_norm came and went on 2026-12-25: a run that saved false reads as today's
+    saved = Config().to_dict()
+    saved["ddpg"]["layer_norm"] = False
+    assert build_config(saved_config(saved)) == Config()
+    assert "layer_norm" in saved["ddpg"]  # the data read is left as it was
+    with pytest.raises(ConfigError, match="unknown key 'layer_norm' in section 'ddpg'"):
+        build_config(saved)  # a config file a user writes with it is refused by name
+    # one that trained with it cannot be computed now: said, not silently read as false
+    saved["ddpg"]["layer_norm"] = True
+    with pytest.raises(ConfigError, match=r"ddpg.layer_norm is True in this run's config.yaml"):
+        saved_config(saved)

@@ -85,6 +85,40 @@ def test_schedule():
     assert at_once.started(0) and at_once.updates_due(1, replay_size=0) == 0  # nothing to draw
 
 
+def test_early_schedule_updates_more_while_the_policy_is_poor():
+    # the default: every 2 decisions while the last episode scored below 30, every 8 after
+    schedule = UpdateSchedule(every=8, gradient_steps=1, learning_starts=20_000, batch_size=256,
+                              early_every=2, early_score=30.0)  # fmt: skip
+    due = lambda poor: [schedule.updates_due(t, 40_000, poor) for t in range(1, 1001)]  # noqa: E731
+    # a 1000-decision episode: 500 rounds while poor, 125 after, each on its own beat
+    assert sum(due(True)) == 500 and sum(due(False)) == 125
+    assert [t for t, n in enumerate(due(True)[:10], 1) if n] == [2, 4, 6, 8, 10]
+    assert [t for t, n in enumerate(due(False)[:24], 1) if n] == [8, 16, 24]
+    assert schedule.updates_due(2, 19_999, poor=True) == 0  # warm-up still comes first
+    # no early_every: the same schedule whatever the score
+    plain = schedule._replace(early_every=None)
+    assert [plain.updates_due(t, 40_000, True) for t in range(1, 17)] == \
+        [plain.updates_due(t, 40_000, False) for t in range(1, 17)]  # fmt: skip
+
+
+def test_the_score_of_each_training_episode_sets_the_next_ones_schedule():
+    learning = StoreAndLearn(
+        RecordingLearner(), ReplayBuffer(100, 2, 1),
+        UpdateSchedule(every=4, gradient_steps=1, learning_starts=0, batch_size=4,
+                       early_every=1, early_score=30.0),
+        np.random.default_rng(0),
+    )  # fmt: skip
+    assert learning.poor  # a run begins poor
+    # CountingEnv: 5 decisions of 3 arms. Poor: an update after each of them; then one every
+    # 4th decision of the run, which counts on: decisions 6-10 hold one beat, at 8
+    assert run_episode(CountingEnv(), ConstantPolicy(), seed=0, learning=learning).updates == 5
+    learning.episode_scored(30.0)  # 30 is no longer poor
+    assert not learning.poor
+    assert run_episode(CountingEnv(), ConstantPolicy(), seed=0, learning=learning).updates == 1
+    learning.episode_scored(29.99)
+    assert learning.poor
+
+
 def test_episode_without_learning_only_acts():
     env, policy = CountingEnv(), ConstantPolicy()
     result = run_episode(env, policy, seed=42)
@@ -132,9 +166,15 @@ def test_learning_state_round_trip():
     first = make()
     first.rng.random(5)
     first.decisions_done = 17
+    first.episode_scored(35.0)
     second = make()
     second.load_state_dict(first.state_dict())
     assert second.decisions_done == 17 and second.rng.random() == first.rng.random()
+    assert not second.poor  # a resumed run keeps the schedule it was on
+    # a checkpoint from before the early schedule: poor, as those runs' first episodes were
+    older = {k: v for k, v in first.state_dict().items() if k != "poor"}
+    second.load_state_dict(older)
+    assert second.poor
 
 
 # -- pipelined: each step beside the updates due after the decision before ------------------

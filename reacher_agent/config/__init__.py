@@ -42,32 +42,35 @@ class ConfigError(ValueError):
 
 class DDPGConfig(Section):
     """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but where
-    a study chose otherwise (docs/benchmarks): batch 256 every 4 decisions (the update budget),
-    hidden layers [128, 128] and 3-step targets (the size and n-step study)."""
+    a study chose otherwise (docs/benchmarks): batch 256 (the update budget), hidden layers
+    [128, 128] and 3-step targets (the size and n-step study), an update every 2 decisions while
+    the last episode scored below 30 and every 8 after, and tau 0.02 (the first-30 study).
+    ``configs/previous-default.yaml`` is the default before that study."""
 
     algorithm: Literal["ddpg", "td3"] = "ddpg"  # DDPG, or TD3 (twin critics, smoothing, delays)
     # the actor's hidden layers
     actor_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
     # the critics' hidden layers
     critic_hidden: list[PositiveInt] = Field(default_factory=lambda: [128, 128], min_length=1)
-    # a LayerNorm before each hidden ReLU (Ba et al. 2016), as BRO and SimBa keep high UTD stable
-    layer_norm: bool = False
     actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
     critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
     gamma: UnitInterval = 0.99  # the discount
-    tau: UnitInterval = 0.005  # the target networks' soft-update rate
+    # the target networks' soft-update rate (the paper's is 0.005; at 0.02 the targets follow
+    # the critic sooner while the replay is small: docs/benchmarks/first-30.md)
+    tau: UnitInterval = 0.02
     reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
     batch_size: PositiveInt = 256  # transitions per gradient step
     buffer_size: PositiveInt = 1_000_000  # transitions the replay keeps (all arms')
     # Transitions in the replay before updates begin; until then whole episodes are played
     # with uniformly random actions (TD3's and CleanRL's warm-up). 20000: one 20-arm episode.
     learning_starts: NonNegativeInt = 20_000
-    update_every: PositiveInt = 4  # decisions between update rounds
+    update_every: PositiveInt = 8  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     # update rounds every early_update_every decisions while the last training episode scored
-    # below early_score: more updates while the policy is poor (null: update_every throughout)
-    early_update_every: PositiveInt | None = None
-    early_score: float = 30.0
+    # below early_score, every update_every after (null: update_every throughout): the updates
+    # go where the policy is poor (docs/benchmarks/first-30.md)
+    early_update_every: PositiveInt | None = 2
+    early_score: float = 30.0  # the training score (mean over the arms) that ends them
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
     # per arm, never across an episode's end (1: one-step targets, the papers')
     n_step: PositiveInt = 3
@@ -337,18 +340,35 @@ def read_yaml(path: Path) -> dict[str, Any]:
 # Values a run's saved config.yaml lacks because it was written before the key existed, and
 # the value those runs computed with: a resumed run keeps its arithmetic, and the commands that
 # read a run (export, select, eval's report, sweep summaries) see what it ran, though the default
-# changed since (ddpg.n_step came on 2026-12-21 with 1; the default is 3 since 2026-12-22).
-BEFORE_THE_KEY = {("ddpg", "n_step"): 1}
+# changed since (ddpg.n_step came on 2026-12-21 with 1, the default is 3 since 2026-12-22;
+# ddpg.early_update_every came on 2026-12-25 off, and is 2 since that day's first-30 study).
+BEFORE_THE_KEY = {("ddpg", "n_step"): 1, ("ddpg", "early_update_every"): None}
+
+# Keys a study added and took out again, and the one value they may still have in a run's
+# saved config.yaml: the value every run computes with now (ddpg.layer_norm, 2026-12-25: it
+# lost in the first-30 study, docs/benchmarks/first-30.md).
+REMOVED_KEYS = {("ddpg", "layer_norm"): False}
 
 
 def saved_config(data: Mapping[str, Any]) -> dict[str, Any]:
     """A run's saved configuration as that run computed it: keys that came after it was written
-    take the value runs had before them, not today's default."""
+    take the value runs had before them, not today's default; keys removed since are dropped
+    where they held the value runs compute with now, else a :class:`ConfigError` says why."""
     out = {section: dict(values) if isinstance(values, Mapping) else values
            for section, values in data.items()}  # fmt: skip
     for (section, key), value in BEFORE_THE_KEY.items():
         if isinstance(out.get(section, {}), dict):
             out.setdefault(section, {}).setdefault(key, value)
+    for (section, key), value in REMOVED_KEYS.items():
+        values = out.get(section)
+        if isinstance(values, dict) and key in values:
+            if values[key] != value:
+                raise ConfigError(
+                    f"{section}.{key} is {values[key]!r} in this run's config.yaml: the key was "
+                    f"removed (only {value!r} is computed now), so this version cannot resume "
+                    "or read that run; use the version that wrote it"
+                )
+            del values[key]
     return out
 
 

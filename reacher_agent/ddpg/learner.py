@@ -77,10 +77,9 @@ class Learner:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
             self.normalizer = ObsNormalizer(obs_scale, config.obs_normalization).to(device)
-            norm = config.layer_norm
-            self.actor = Actor(obs_dim, act_dim, config.actor_hidden, norm).to(device)
+            self.actor = Actor(obs_dim, act_dim, config.actor_hidden).to(device)
             self.critics = nn.ModuleList(
-                Critic(obs_dim, act_dim, config.critic_hidden, norm).to(device)
+                Critic(obs_dim, act_dim, config.critic_hidden).to(device)
                 for _ in range(2 if self.td3 else 1)
             )
         self.target_actor = copy.deepcopy(self.actor).requires_grad_(False)

@@ -12,15 +12,12 @@ from torch import nn
 FINAL_LAYER_INIT = 3e-3  # DDPG paper: small final layer so that first actions and Qs are near 0
 
 
-def mlp(sizes: Sequence[int], layer_norm: bool = False) -> nn.Sequential:
-    """Linear layers of ``sizes`` with ReLU between (with ``layer_norm``, a LayerNorm before each
-    ReLU); the last layer initialised small."""
+def mlp(sizes: Sequence[int]) -> nn.Sequential:
+    """Linear layers of ``sizes`` with ReLU between; the last layer initialised small."""
     layers: list[nn.Module] = []
     for i, (n_in, n_out) in enumerate(itertools.pairwise(sizes)):
         layers.append(nn.Linear(n_in, n_out))
         if i < len(sizes) - 2:
-            if layer_norm:
-                layers.append(nn.LayerNorm(n_out))
             layers.append(nn.ReLU(inplace=True))  # no copy: the layer's output is not kept
     last = layers[-1]
     assert isinstance(last, nn.Linear)
@@ -32,11 +29,9 @@ def mlp(sizes: Sequence[int], layer_norm: bool = False) -> nn.Sequential:
 class Actor(nn.Module):
     """Deterministic policy: normalized observation ``[batch, obs_dim]`` to action in [-1, 1]."""
 
-    def __init__(
-        self, obs_dim: int, act_dim: int, hidden: Sequence[int], layer_norm: bool = False
-    ) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int]) -> None:
         super().__init__()
-        self.net = mlp([obs_dim, *hidden, act_dim], layer_norm)
+        self.net = mlp([obs_dim, *hidden, act_dim])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.net(obs))
@@ -45,11 +40,9 @@ class Actor(nn.Module):
 class Critic(nn.Module):
     """Q(s, a): normalized observation and action, concatenated at the input, to ``[batch]``."""
 
-    def __init__(
-        self, obs_dim: int, act_dim: int, hidden: Sequence[int], layer_norm: bool = False
-    ) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int]) -> None:
         super().__init__()
-        self.net = mlp([obs_dim + act_dim, *hidden, 1], layer_norm)
+        self.net = mlp([obs_dim + act_dim, *hidden, 1])
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.net(torch.cat([obs, action], dim=-1)).squeeze(-1)

@@ -156,8 +156,8 @@ def update_repeats(config: Config, counts: range) -> bool:
     d = config.ddpg
     before = torch.get_num_threads()
     with torch.random.fork_rng(devices=[]):  # the layers' initialization draws from it
-        actor = Actor(OBS_DIM, ACT_DIM, d.actor_hidden, d.layer_norm)
-        critic = Critic(OBS_DIM, ACT_DIM, d.critic_hidden, d.layer_norm)
+        actor = Actor(OBS_DIM, ACT_DIM, d.actor_hidden)
+        critic = Critic(OBS_DIM, ACT_DIM, d.critic_hidden)
     batch = torch.randn(d.batch_size, OBS_DIM, generator=torch.Generator().manual_seed(0))
     passes = []
     try:
