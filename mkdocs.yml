@@ -48,6 +48,7 @@ nav:
       - DDPG and TD3 until solved: benchmarks/until-solved.md
       - The update budget: benchmarks/update-budget.md
       - The networks' size and n-step targets: benchmarks/size-nstep.md
+      - The first 30 episodes: benchmarks/first-30.md
       - The update: benchmarks/update.md
       - Code paths: benchmarks/code-paths.md
       - Training beside other work: benchmarks/contention.md

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.report import (
+    first_30,
     index,
     size_nstep,
     sweep_tables,
@@ -173,3 +174,68 @@ def test_settings_are_paired_with_any_base_in_the_measures_asked(tmp_path, monke
     assert text.startswith("Paired by seed against a, mean [95% t interval]; 2 intervals")
     every = size_nstep.size_nstep_against("a", metrics=["solved_episode"])
     assert [r.split(" | ")[1] for r in every.splitlines()[4:]] == ["0, 1, 2", "0, 1"]  # b, c
+
+
+def test_the_first_30_floors_are_met_only_on_five_seeds_within_their_bounds(tmp_path, monkeypatch):
+    def trial(study, setting, seed, solved, final, scores, wall=None):
+        folder = tmp_path / study / f"{setting}_seed-{seed}"
+        folder.mkdir(parents=True)
+        row = {"setting": setting, "seed": seed, "solved_episode": solved, "final_eval": final,
+               "eval_seed": 7, "side_by_side": 2, "wall_time_to_solve": wall}  # fmt: skip
+        (folder / "trial.json").write_text(json.dumps(row))
+        episodes = [{"event": "episode", "episode": i + 1, "score_mean": s, "updates": 10 * i}
+                    for i, s in enumerate(scores)]  # fmt: skip
+        (folder / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in episodes))
+
+    for name in ("FIRST_30", "PAIRS", "GOAL_SPEED_2", "OLD_GOAL_SPEED_2"):
+        monkeypatch.setattr(first_30, name, tmp_path / name)
+    new, old = first_30.NEW, first_30.OLD
+    early = [10.0] * 24 + [31.0] * 130  # 30 first at episode 25
+    for seed, solved in enumerate([101, 102, 100, 103]):
+        trial("FIRST_30", new, seed, solved, 38.5, early, wall=600.0)
+        trial("FIRST_30", old, seed, solved + 9, 39.0, [10.0] * 124, wall=700.0)
+    trial("GOAL_SPEED_2", new, 0, 125, 38.0, early)
+    trial("OLD_GOAL_SPEED_2", old, 0, 129, 39.0, early)
+
+    def marks():
+        rows = first_30.floors_table().splitlines()[2:]
+        return {r.split(" | ")[0].lstrip("| "): r.rsplit(" | ", 1)[1].rstrip(" |") for r in rows}
+
+    assert set(marks().values()) == {"open"}  # 4 seeds, 4 pairs, 1 of 3 goal_speed 2 seeds
+    trial("FIRST_30", new, 4, 107, 36.9, [10.0] * 30 + [31.0] * 100, wall=800.0)
+    trial("FIRST_30", old, 4, 112, 39.0, [10.0] * 124, wall=700.0)
+    for seed, (mine, theirs) in enumerate([(120, 120), (140, 133)], start=1):
+        trial("GOAL_SPEED_2", new, seed, mine, 38.0, early)
+        trial("OLD_GOAL_SPEED_2", old, seed, theirs, 39.0, early)
+    got = marks()
+    assert got["median solved episode at most 103"] == "met"  # 102 over 5 seeds
+    assert got["no seed solved after episode 106"] == "not met"  # seed 4: 107
+    assert got["every seed's training score at 30 by episode 30"] == "not met"  # seed 4: 31
+    assert got["every deployed model 37 or more (`reacher-eval --seed 7`)"] == "not met"
+    assert got["wall clock to solve at most the previous default's, paired by seed"] == "not met"
+    assert got["`goal_speed` 2 no later than the previous default, by seed"] == "not met"
+    # the figures come from the records: seed 4's ratio, the updates at the solved episode
+    assert "0.86, 0.86, 0.86, 0.86, 1.14" in first_30.floors_table()
+    assert first_30.trials(tmp_path / "FIRST_30", new)[0]["updates"] == 1000
+    assert "-1.0 [" in first_30.wall_clock_table()  # (4 x (600 - 700) + 800 - 700) / 5 s
+
+
+def test_a_screen_names_what_its_lever_set_beside_the_base_from_the_records(tmp_path):
+    from reacher_agent.config import Config, write_config
+
+    base = Config()
+    for lever, sets in {"base": {}, "tau-0.01": {"tau": 0.01}}.items():
+        folder = tmp_path / f"{lever}_seed-0"
+        folder.mkdir()
+        write_config(base.model_copy(update={"ddpg": base.ddpg.model_copy(update=sets)}),
+                     folder / "config.yaml")  # fmt: skip
+        (folder / "metrics.jsonl").write_text(
+            "".join(
+                json.dumps({"event": "episode", "score_mean": float(i)}) + "\n" for i in range(40)
+            )
+        )
+    sets = first_30.lever_sets(tmp_path / "tau-0.01_seed-0", tmp_path / "base_seed-0")
+    assert sets == "`tau` 0.01"
+    table = first_30.screen_table(tmp_path).splitlines()
+    assert table[2].startswith("| base | (the default then) | 0 | 19.0 (19.0) | 29.0 (29.0) |")
+    assert "first episode >= 30" in table[0] and table[3].startswith("| tau-0.01 | `tau` 0.01 |")

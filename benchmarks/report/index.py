@@ -3,6 +3,7 @@ from the studies' records by the pages' own modules."""
 
 from __future__ import annotations
 
+from benchmarks.report.first_30 import first_30_finding
 from benchmarks.report.profiling_runs import selection
 from benchmarks.report.records import compared, study, trial_rows
 from benchmarks.report.robustness import robustness_paired
@@ -128,6 +129,7 @@ def findings_table() -> str:
             "update-budget.md",
         ),
         size_nstep_finding(),
+        first_30_finding(),
     ]
     lines = ["| question | answer | where |", "|---|---|---|"]
     for question, answer, page in table:

@@ -85,11 +85,11 @@ def size_nstep_against(
 CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default since 2026-12-22
 
 
-def quiet_runs(setting: str = "*") -> list[dict[str, Any]]:
-    """The quiet runs of a setting (every setting's by default), each with its records and its
-    host, solved and final records."""
+def quiet_runs(setting: str = "*", where: Path | None = None) -> list[dict[str, Any]]:
+    """The quiet runs of a setting (every setting's by default) in ``where`` (this study's by
+    default), each with its records and its host, solved and final records."""
     runs = []
-    for folder in sorted(SIZE_NSTEP_QUIET.glob(f"{setting}_seed-*")):
+    for folder in sorted((where or SIZE_NSTEP_QUIET).glob(f"{setting}_seed-*")):
         records = read_records(folder / "metrics.jsonl")
         first = {}
         for r in records:
@@ -158,10 +158,11 @@ def size_nstep_floors(chosen: str = CHOSEN, base: str = TODAY) -> str:
     return "\n".join(lines)
 
 
-def default_wall_clock(chosen: str = CHOSEN) -> str:
-    """The default's quiet wall clock to solve, as the README and the guides give it."""
+def default_wall_clock(chosen: str = CHOSEN, where: Path | None = None) -> str:
+    """A setting's quiet wall clock to solve (the default's of 2026-12-22 by default), as the
+    README and the guides give the default's."""
     runs = [(run["solved"]["wall_time"] / 60, run["solved"]["episode"], host_name(run["host"]))
-            for run in quiet_runs(chosen)]  # fmt: skip
+            for run in quiet_runs(chosen, where)]  # fmt: skip
     minutes, episodes, hosts = zip(*runs, strict=True)
     return (
         f"a median of {statistics.median(minutes):.1f} minutes over {len(runs)} seeds (at most "

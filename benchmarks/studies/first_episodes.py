@@ -21,22 +21,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+from benchmarks.report.first_30 import first_episodes
+
 BIN = Path(sys.executable).parent
 KEEP = ("config.yaml", "metrics.jsonl")
-
-
-def first_episodes(folder: Path) -> dict:
-    """What a screen reads of a run's records: the scores at episodes 10, 20, 30 and 40, the
-    first episode scoring 30, the mean of the episodes run."""
-    scores = [r["score_mean"] for r in map(json.loads, (folder / "metrics.jsonl").open())
-              if r["event"] == "episode"]  # fmt: skip
-    at = {n: round(scores[n - 1], 2) for n in (10, 20, 30, 40) if len(scores) >= n}
-    return {
-        "at": at,
-        "first_30": next((i + 1 for i, s in enumerate(scores) if s >= 30.0), None),
-        "mean": round(sum(scores) / len(scores), 2),
-        "episodes": len(scores),
-    }
 
 
 def run(lever: str, seed: int, sets: list[str], args: argparse.Namespace) -> None:
