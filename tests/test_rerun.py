@@ -6,6 +6,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import psutil
 import pytest
 import rerun.chunk as rc
@@ -66,6 +67,11 @@ def test_recording_holds_the_episode_means_and_profiling_winners_of_metrics(tmp_
     assert {"Returns", "Profiling rounds", "Ballots", "Arms", "Per-arm returns (4)"} <= names
     ballots = {ep: v[0] for ep, v in rows["/profiling_ballots/new"]}
     assert ballots == {r["episode"]: r["ballots"]["new"] for r in metrics(run, "profiling")}
+    # each candidate's spread: its lowest and highest voter's mean over the E rollouts
+    for end, pick in (("lowest", min), ("highest", max)):
+        spread = {ep: v[0] for ep, v in rows[f"/profiling/voters/mix/{end}"]}
+        assert spread == {r["episode"]: pytest.approx(pick(r["scores"]["mix"]))
+                          for r in metrics(run, "profiling")}  # fmt: skip
 
 
 def test_a_resumed_run_keeps_its_recording_id_and_whole_history(tmp_path):
@@ -82,6 +88,12 @@ def test_rerun_off_writes_no_recording(tmp_path):
     assert not (tmp_path / "off" / "off.rrd").exists()
 
 
+def colored(image, rgb, tolerance=30):
+    """Where ``image`` is within ``tolerance`` of ``rgb``: a boolean [h, w] mask."""
+    diff = np.abs(image.astype(np.int16) - np.array(rgb, dtype=np.int16))
+    return (diff <= tolerance).all(axis=-1)
+
+
 def episode_record(e):
     return {
         "event": "episode", "episode": e, "env_steps": 1000 * e,
@@ -92,10 +104,10 @@ def episode_record(e):
     }  # fmt: skip
 
 
-def profiling_record(e):
+def profiling_record(e, old_at_0=False):
     k = e // 10  # a round every 10 episodes: mix scored between old and new, new wins 2-0
-    scores = {"old": [5.0 + k, 6.0 + k], "new": [10.0 + 3 * k, 12.0 + 3 * k],
-              "mix": [8.0 + 2 * k, 9.0 + 2 * k]}  # fmt: skip
+    scores = {"old": [0.0, 0.0] if old_at_0 else [5.0 + k, 6.0 + k],
+              "new": [10.0 + 3 * k, 12.0 + 3 * k], "mix": [8.0 + 2 * k, 9.0 + 2 * k]}  # fmt: skip
     return {"event": "profiling", "round": k, "episode": e, "lambda": 0.75, "scores": scores,
             "ballots": {"old": 0, "new": 2, "mix": 0}, "winner": "new"}  # fmt: skip
 
@@ -109,10 +121,12 @@ def test_web_viewer_on_loopback_shows_the_returns_and_profiling_plots(tmp_path):
     sink = RerunSink("serve", "web-test", num_arms=4, path=tmp_path / "w.rrd", web_port=web,
                      grpc_port=grpc)  # fmt: skip
     try:
-        for e in range(1, 41):
+        # a run of two rounds, the first with old at 0 as a real first round has it: the
+        # rounds must sit inside the profiling views, not on their edges
+        for e in range(1, 26):
             sink.write(episode_record(e))
             if e % 10 == 0:
-                sink.write(profiling_record(e))
+                sink.write(profiling_record(e, old_at_0=e == 10))
         sink.live.flush()
         listening = {
             c.laddr.port: c.laddr.ip
@@ -142,6 +156,15 @@ def test_web_viewer_on_loopback_shows_the_returns_and_profiling_plots(tmp_path):
         profiling_view, ballots_view = middle[:, : w // 3], middle[:, w // 3 : w // 2]
         assert count_color(profiling_view, CANDIDATE_COLORS["mix"], tolerance=30) >= 100
         assert count_color(ballots_view, CANDIDATE_COLORS["new"], tolerance=30) >= 100
+        # each round inside the plot: its candidates' columns away from the view's sides (the
+        # axis runs from episode 0 to 10 past the latest: the rounds at 10 and 20 of 25 lie
+        # near 30% and 57% of its width), every candidate of both rounds drawn whole
+        for view, color in ((profiling_view, "mix"), (ballots_view, "new")):
+            columns = np.flatnonzero(colored(view, CANDIDATE_COLORS[color]).sum(axis=0) >= 3)
+            inner = columns[(columns > 0.15 * view.shape[1]) & (columns < 0.85 * view.shape[1])]
+            assert len(inner) >= 2 and inner.max() - inner.min() > 0.15 * view.shape[1], (
+                f"the rounds are not inside the {color} plot; see {tmp_path / 'viewer.png'}"
+            )
     finally:
         sink.close()
 

@@ -41,9 +41,20 @@ FINAL_COLORS = {"accepted": [150, 150, 150], "last": [66, 133, 244]}
 ARM_SPACING = 30.0  # how far apart the arms are drawn (the observations are per arm)
 
 
-def blueprint(num_arms: int, conditions: bool = False) -> rrb.Blueprint:
+SCORE_MARGIN = 2.5  # points of score above 40 and below 0 in the profiling view
+# the profiling views' episodes: from 0 to 10 past the time cursor (the latest, when following)
+ROUNDS_AXIS = rrb.TimeAxis(
+    view_range=rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.absolute(seq=0),
+        end=rrb.TimeRangeBoundary.cursor_relative(seq=10),
+    )
+)
+
+
+def blueprint(num_arms: int, conditions: bool = False, voters: int = 5) -> rrb.Blueprint:
     """What a user sees first: returns, per-arm returns, profiling, learning, throughput, the
-    arms in 3D; with ``conditions``, the environment parameters that vary and their lessons."""
+    arms in 3D; with ``conditions``, the environment parameters that vary and their lessons;
+    the ballots' axis holds ``voters`` votes."""
     varying = [rrb.TimeSeriesView(origin="/conditions", name="Environment parameters")]
     return rrb.Blueprint(
         rrb.Horizontal(
@@ -51,13 +62,22 @@ def blueprint(num_arms: int, conditions: bool = False) -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="/returns", name="Returns"),
                 rrb.Horizontal(
                     # each round's candidates scored (points: rounds are 50 episodes apart,
-                    # nothing lies between them), the winner crossed, on the score's own scale
+                    # nothing lies between them) with their voters' lowest and highest, the
+                    # winner crossed, on the score's own scale with a margin, and from episode
+                    # 0 to a little past the latest: a run's first rounds sit inside the plot,
+                    # not on its edges (the axis fitted to two rounds put them there, clipped)
                     rrb.TimeSeriesView(
                         origin="/profiling",
                         name="Profiling rounds",
-                        axis_y=rrb.ScalarAxis(range=(0.0, 40.0)),
+                        axis_x=ROUNDS_AXIS,
+                        axis_y=rrb.ScalarAxis(range=(-SCORE_MARGIN, 40.0 + SCORE_MARGIN)),
                     ),
-                    rrb.TimeSeriesView(origin="/profiling_ballots", name="Ballots"),
+                    rrb.TimeSeriesView(
+                        origin="/profiling_ballots",
+                        name="Ballots",
+                        axis_x=ROUNDS_AXIS,
+                        axis_y=rrb.ScalarAxis(range=(-0.5, voters + 0.5)),
+                    ),
                     column_shares=[2, 1],
                 ),
                 rrb.Horizontal(
@@ -105,6 +125,7 @@ class RerunSink:
         keep_viewer: ``serve``: leave the web viewer running after the run.
         conditions: some environment parameters vary by episode: a view of their values and
             lessons (``conditions/``).
+        voters: profiling's voters (the ballots' axis holds as many votes).
     """
 
     def __init__(
@@ -123,6 +144,7 @@ class RerunSink:
         history: Iterable[Mapping[str, Any]] = (),
         keep_viewer: bool = False,
         conditions: bool = False,
+        voters: int = 5,
     ) -> None:
         self.num_arms = num_arms
         self.goal_radius = goal_radius
@@ -150,7 +172,7 @@ class RerunSink:
         self.file = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
         try:
             self.file.set_sinks(
-                rr.FileSink(str(path)), default_blueprint=blueprint(num_arms, conditions)
+                rr.FileSink(str(path)), default_blueprint=blueprint(num_arms, conditions, voters)
             )
         except Exception as error:  # the SDK raises its own errors for an unwritable file
             self._stop_viewer()
@@ -158,7 +180,7 @@ class RerunSink:
         self.live = None
         if live_url is not None:
             self.live = LiveStream(
-                APPLICATION_ID, recording_id, live_url, blueprint(num_arms, conditions)
+                APPLICATION_ID, recording_id, live_url, blueprint(num_arms, conditions, voters)
             )
         self.rec = Streams(self.file, self.live)
         self._static_styles()
@@ -178,6 +200,13 @@ class RerunSink:
         for name, color in CANDIDATE_COLORS.items():
             log(f"profiling/score/{name}",
                 rr.SeriesPoints(names=name, colors=color, marker_sizes=4), static=True)  # fmt: skip
+            # its voters' spread (lowest and highest voter's mean over its E rollouts), under
+            # the candidate's own name: one legend entry each, the legend small enough to
+            # leave the rounds in view
+            for end, marker in (("lowest", "down"), ("highest", "up")):
+                log(f"profiling/voters/{name}/{end}", rr.SeriesPoints(
+                    names=name, colors=color, markers=marker, marker_sizes=3),
+                    static=True)  # fmt: skip
             log(f"profiling_ballots/{name}", rr.SeriesPoints(names=f"ballots {name}",
                 colors=color, marker_sizes=4), static=True)  # fmt: skip
         log("profiling/winner", rr.SeriesPoints(names="winner", colors=[0, 0, 0], markers="cross",
@@ -291,6 +320,9 @@ class RerunSink:
         overall = {name: float(np.mean(means)) for name, means in r["scores"].items()}
         for name, value in overall.items():
             log(f"profiling/score/{name}", rr.Scalars(value))
+            means = r["scores"][name]  # each voter's mean over its E rollouts
+            log(f"profiling/voters/{name}/lowest", rr.Scalars(float(min(means))))
+            log(f"profiling/voters/{name}/highest", rr.Scalars(float(max(means))))
             log(f"profiling_ballots/{name}", rr.Scalars(r["ballots"][name]))
         log("profiling/winner", rr.Scalars(overall[r["winner"]]))
         log("profiling/decision", rr.TextLog(str(r["winner"])))

@@ -136,6 +136,7 @@ def make_rerun_sink(
         history=history,
         keep_viewer=r.keep_viewer,
         conditions=bool(config.env.varying_params),
+        voters=config.profiling.voters,
     )
     if sink.viewer_url:
         print(f"Rerun web viewer: {sink.viewer_url}", file=sys.stderr, flush=True)
