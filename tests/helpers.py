@@ -21,7 +21,8 @@ DATA = Path(__file__).parent / "data"
 FAST = [
     "--set", "ddpg.actor_hidden=[32]", "--set", "ddpg.critic_hidden=[32]",
     "--set", "ddpg.buffer_size=30000", "--set", "ddpg.learning_starts=200",
-    "--set", "ddpg.update_every=25", "--set", "env.num_arms=4",
+    "--set", "ddpg.update_every=25", "--set", "ddpg.early_update_every=null",
+    "--set", "env.num_arms=4",
     "--set", "train.torch_threads=1",
     "--set", "profiling.voters=2", "--set", "profiling.eval_episodes=2",
     "--set", "profiling.final_episodes=0",

@@ -61,9 +61,13 @@ def cpu_features():
 
 
 def golden_run(tmp_path):
-    """A short run with two profiling rounds, stopped after a checkpoint and resumed."""
+    """A short run with two profiling rounds, stopped after a checkpoint and resumed; its
+    update schedule switches between the early and the later one as the episodes score above
+    and below a low ``early_score`` (the default's schedule, at the scores of 5 short
+    episodes), so the resumed run must carry which it was on."""
     common = ["--seed", "11", "--set", "profiling.every_episodes=2",
               "--set", "checkpoint.every_episodes=2",
+              "--set", "ddpg.early_update_every=10", "--set", "ddpg.early_score=0.3",
               "--set", "train.reproducibility=every_cpu"]  # fmt: skip
     train(tmp_path, "--run-id", "golden", "--episodes", "3", *common)
     train(tmp_path, "--run-id", "golden", "--episodes", "5", "--resume", *common)
