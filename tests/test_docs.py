@@ -84,3 +84,33 @@ def test_the_readmes_picture_is_what_its_command_draws_from_the_records(tmp_path
                                                                            picture))  # fmt: skip
     assert drawn.shape == committed.shape
     assert (drawn != committed).any(axis=-1).mean() < 0.001  # the same picture, pixel for pixel
+
+
+# a paired difference with its interval, as benchmarks/report/wording.py writes one
+INTERVAL = re.compile(r"[+-]\d+(?:\.\d+)? \[[+-]\d+(?:\.\d+)?, [+-]\d+(?:\.\d+)?\]")
+
+
+def outside_generated_blocks(text: str) -> list[tuple[int, str]]:
+    """The lines of a page outside its cog blocks (and their output), numbered."""
+    lines, inside = [], False
+    for number, line in enumerate(text.splitlines(), 1):
+        if "[[[cog" in line:
+            inside = True
+        if not inside:
+            lines.append((number, line))
+        if "[[[end]]]" in line:
+            inside = False
+    return lines
+
+
+def test_no_interval_is_written_by_hand():
+    # a finding's interval comes from the records through the report generator, in a generated
+    # block; one typed into the prose goes stale when the records change
+    pages = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
+    hand = [f"{page.relative_to(ROOT)}:{n}: {line.strip()}" for page in pages
+            for n, line in outside_generated_blocks(page.read_text())
+            if INTERVAL.search(line)]  # fmt: skip
+    assert hand == []
+    # the check itself: an interval in prose is found, one in a block's output is not
+    page = "a +1.40 [+0.29, +2.51]\n<!-- [[[cog\nx\n]]] -->\n-0.5 [-1.0, +0.1]\n<!-- [[[end]]] -->"
+    assert [n for n, line in outside_generated_blocks(page) if INTERVAL.search(line)] == [1]

@@ -7,7 +7,7 @@ import statistics
 from typing import Any
 
 from benchmarks.report.records import STUDY
-from benchmarks.report.wording import interval, seeds_list
+from benchmarks.report.wording import interval, seeds_list, span, verdict
 from reacher_agent.sweeps.study import paired
 
 ROBUSTNESS = STUDY / "robustness.json"
@@ -65,4 +65,35 @@ def robustness_solved() -> str:
         "- Training time: solved at "
         + ", ".join(parts)
         + "; the curriculum's trailing mean spans its lessons."
+    )
+
+
+def robustness_finding() -> str:
+    """docs/environment-parameters.md's "Which to train with": each setting's final policy by
+    goal speed, and the paired differences in words, from the records."""
+    data = json.loads(ROBUSTNESS.read_text())
+    trials, speeds = data["trials"], [f"{s:g}" for s in data["speeds"]]
+    fixed, uniform, curriculum = ROBUSTNESS_SETTINGS
+    n = len(_speed_means(trials, fixed, speeds[0]))
+
+    def means(setting: str) -> str:
+        return ", ".join(
+            f"{statistics.mean(_speed_means(trials, setting, v).values()):.1f} at {v}"
+            for v in speeds
+        )
+
+    def against(b: str, a: str) -> str:
+        parts = []
+        for v in speeds:
+            p = robustness_paired(b, a, v)
+            parts.append(f"at {v} {interval(p, 1)}, {verdict(p)}")
+        return "; ".join(parts)
+
+    low = list(_speed_means(trials, curriculum, speeds[0]).values())
+    return (
+        f"Trained at the default speed 1, the final policy scored {means(fixed)} (the mean of "
+        f"{n} seeds). Trained with `goal_speed ~ uniform(0.5, 3)`: {means(uniform)}; against "
+        f"the fixed speed, paired by seed: {against(uniform, fixed)}. A curriculum from 0.5 "
+        f"to 3, against uniform: {against(curriculum, uniform)}; its seeds scored "
+        f"{span(low)} at {speeds[0]}."
     )

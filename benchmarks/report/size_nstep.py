@@ -236,3 +236,17 @@ def size_nstep_quiet() -> str:
         for setting in by_setting
     ]
     return "\n".join(lines) + "\n\n" + "\n".join(medians) + "\n\n" + "\n".join(costs)
+
+
+def td3_against_ddpg(setting: str = CHOSEN) -> str:
+    """TD3 minus DDPG under ``setting``, paired by seed: the solved episode, the deployed model."""
+    td3 = {r["seed"]: r for r in trial_rows(STUDY / "size-nstep-td3") if r["setting"] == setting}
+    ddpg = {r["seed"]: r for r in trial_rows(SIZE_NSTEP) if r["setting"] == setting}
+    seeds = sorted(set(td3) & set(ddpg))
+    solved = paired([td3[s]["solved_episode"] - ddpg[s]["solved_episode"] for s in seeds])
+    final = paired([td3[s]["final_eval"] - ddpg[s]["final_eval"] for s in seeds])
+    return (
+        f"TD3 minus DDPG, paired by seed ({', '.join(map(str, seeds))}): solved "
+        f"{interval(solved)}, {verdict(solved, 'later', 'earlier')}; deployed model "
+        f"{interval(final)}, {verdict(final)}."
+    )

@@ -7,7 +7,7 @@ import json
 
 from benchmarks.report.records import STUDY, trial_rows
 from benchmarks.report.trial_tables import final_rounds, trial_table
-from benchmarks.report.wording import interval, verdict
+from benchmarks.report.wording import interval, span, verdict
 from reacher_agent.sweeps.study import paired
 
 UPDATE_BUDGET = STUDY / "update-budget"
@@ -74,3 +74,13 @@ def deployed_against_last(setting: str | None = None) -> str:
             else "so did every last policy"
         )
     )
+
+
+def profiling_share() -> str:
+    """Profiling's share of each trial (its rounds' evaluation time against its training time,
+    both on one contended thread), 1x1 and the other schedules, from trial.json."""
+    rows = trial_rows(UPDATE_BUDGET)
+    share = lambda rs: [100 * r["profiling_time"] / r["train_time"] for r in rs]  # noqa: E731
+    one = share(r for r in rows if r["setting"] == "1x1")
+    rest = share(r for r in rows if r["setting"] != "1x1")
+    return f"{span(one, 2)}% at 1x1, {span(rest, 2)}% at the others"
