@@ -9,6 +9,7 @@ import pytest
 
 from benchmarks.report import (
     first_30,
+    first_episodes,
     index,
     size_nstep,
     sweep_tables,
@@ -234,8 +235,8 @@ def test_a_screen_names_what_its_lever_set_beside_the_base_from_the_records(tmp_
                 json.dumps({"event": "episode", "score_mean": float(i)}) + "\n" for i in range(40)
             )
         )
-    sets = first_30.lever_sets(tmp_path / "tau-0.01_seed-0", tmp_path / "base_seed-0")
+    sets = first_episodes.lever_sets(tmp_path / "tau-0.01_seed-0", tmp_path / "base_seed-0")
     assert sets == "`tau` 0.01"
-    table = first_30.screen_table(tmp_path).splitlines()
+    table = first_episodes.screen_table(tmp_path).splitlines()
     assert table[2].startswith("| base | (the default then) | 0 | 19.0 (19.0) | 29.0 (29.0) |")
     assert "first episode >= 30" in table[0] and table[3].startswith("| tau-0.01 | `tau` 0.01 |")

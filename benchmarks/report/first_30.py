@@ -1,6 +1,6 @@
 """docs/benchmarks/first-30.md: what makes the first 30 episodes learn faster (issue 59), from
-the screens' records (``benchmarks/studies/first_episodes.py``: 40 episodes of a lever) and the
-trials' (``benchmarks/studies/trials.py``: until solved, then on)."""
+the trials' records (``benchmarks/studies/trials.py``: until solved, then on); the screens' are
+:mod:`benchmarks.report.first_episodes`'."""
 
 from __future__ import annotations
 
@@ -9,151 +9,23 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from benchmarks.report.first_episodes import episode_scores, first_at_30, median_and_each
 from benchmarks.report.records import STUDY, trial_rows
 from benchmarks.report.size_nstep import default_wall_clock as quiet_wall_clock
 from benchmarks.report.size_nstep import quiet_runs
-from benchmarks.report.wording import interval, seeds_list, verdict
-from reacher_agent.config import BEFORE_THE_KEY, REMOVED_KEYS, Config
+from benchmarks.report.wording import interval, seeds_list, span, verdict
 from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.sweeps.study import host_name, paired
 
-SCREENS = STUDY / "first-episodes"
 FIRST_30 = STUDY / "first-30"
 PAIRS = STUDY / "first-30-pairs"  # both defaults until solved, side by side, a seed at a time
 TD3 = STUDY / "first-30-td3"
 GOAL_SPEED_2 = STUDY / "first-30-goal-speed-2"
 OLD_GOAL_SPEED_2 = STUDY / "size-nstep-goal2"  # the previous default at goal_speed 2 (issue 48)
-QUIET = STUDY / "first-30-quiet"  # both defaults alone, alternated (bench_train.py)
+QUIET = STUDY / "first-30-quiet"  # the new default alone, a seed at a time (bench_train.py)
 
 NEW = "8x1-b256-h128x128-n3-t0.02-e2"  # the default since 2026-12-25
 OLD = "4x1-b256-h128x128-n3"  # the default before (configs/previous-default.yaml)
-BASE = "base"  # the screens' name for the previous default
-
-
-def episode_scores(folder: Path) -> list[float]:
-    """Each training episode's mean score over the arms, in order."""
-    return [r["score_mean"] for r in read_records(Path(folder) / "metrics.jsonl", "episode")]
-
-
-def first_at_30(scores: Sequence[float]) -> int | None:
-    """The first training episode whose mean score over the arms reached 30."""
-    return next((i + 1 for i, s in enumerate(scores) if s >= 30.0), None)
-
-
-def first_episodes(folder: Path) -> dict[str, Any]:
-    """What a screen reads of a run's records: the scores at episodes 10, 20, 30 and 40, the
-    first episode scoring 30, the mean of the episodes run."""
-    scores = episode_scores(folder)
-    return {
-        "at": {n: round(scores[n - 1], 2) for n in (10, 20, 30, 40) if len(scores) >= n},
-        "first_30": first_at_30(scores),
-        "mean": round(sum(scores) / len(scores), 2),
-        "episodes": len(scores),
-    }
-
-
-def _flat(config: dict[str, Any]) -> dict[str, Any]:
-    return {f"{section}.{key}": value for section, values in config.items()
-            if isinstance(values, dict) for key, value in values.items()}  # fmt: skip
-
-
-# what a key held in runs whose config.yaml predates it (or, removed, what runs hold now)
-CAME_WITH = {f"{s}.{k}": v for (s, k), v in {**BEFORE_THE_KEY, **REMOVED_KEYS}.items()}
-
-
-def lever_sets(folder: Path, base: Path) -> str:
-    """What a screen's run set beside the previous default, from the two runs' config.yaml (a
-    key the base's lacks counts as what it came with, else today's default)."""
-    mine, theirs = (_flat(yaml.safe_load((f / "config.yaml").read_text())) for f in (folder, base))
-    defaults = _flat(Config().to_dict())
-
-    def base_value(key: str) -> Any:
-        return theirs[key] if key in theirs else CAME_WITH.get(key, defaults.get(key))
-
-    keys = sorted(k for k in mine if k != "train.seed" and mine[k] != base_value(k))
-    return ", ".join(f"`{k.split('.', 1)[1]}` {mine[k]}" for k in keys) or "(the default then)"
-
-
-def screens(folder: Path = SCREENS) -> dict[str, dict[int, Path]]:
-    """Each lever's run folders by seed."""
-    out: dict[str, dict[int, Path]] = {}
-    for path in sorted(Path(folder).glob("*_seed-*")):
-        lever, _, seed = path.name.rpartition("_seed-")
-        out.setdefault(lever, {})[int(seed)] = path
-    return out
-
-
-def _median_and_each(values: Sequence[float | None], digits: int) -> str:
-    shown = [v for v in values if v is not None]
-    if not shown:
-        return "-"
-    return f"{statistics.median(shown):.{digits}f} ({seeds_list(values, digits)})"
-
-
-def screen_table(folder: Path = SCREENS) -> str:
-    """Every lever's first 40 episodes, best score at episode 30 first; the previous default
-    (``base``) on top, and what each lever set beside it."""
-    levers = screens(folder)
-    if BASE not in levers:
-        return "(no screen of the base yet)"
-    base = levers[BASE]
-    base_mean = {seed: first_episodes(path)["mean"] for seed, path in base.items()}
-    rows = []
-    for lever, runs in levers.items():
-        seeds = sorted(runs)
-        read = [first_episodes(runs[s]) for s in seeds]
-        at = {n: [r["at"].get(n) for r in read] for n in (20, 30)}
-        firsts = [r["first_30"] for r in read]
-        means = [r["mean"] for r in read]
-        against = "-"
-        if lever != BASE and (common := [s for s in seeds if s in base_mean]):
-            p = paired([means[seeds.index(s)] - base_mean[s] for s in common])
-            against = interval(p, 1) + ("" if p["ci_t"] is None else f", {verdict(p)}")
-        rows.append((lever == BASE, statistics.median(means), lever,
-                     f"| {lever} | {lever_sets(runs[seeds[0]], base[min(base)])} | "
-                     f"{','.join(map(str, seeds))} | {_median_and_each(at[20], 1)} | "
-                     f"{_median_and_each(at[30], 1)} | {_median_and_each(means, 1)} | "
-                     f"{against} | {seeds_list(firsts)} |"))  # fmt: skip
-    rows.sort(key=lambda r: (not r[0], -r[1], r[2]))
-    return "\n".join(["| lever | sets | seeds | score at episode 20 | score at episode 30 | "
-                      "mean of episodes 1-40 | that mean minus the base's, paired | first "
-                      "episode >= 30 |",
-                      "|---|---|---|---|---|---|---|---|", *(r[3] for r in rows)])  # fmt: skip
-
-
-def screen_resolved(folder: Path = SCREENS) -> str:
-    """Which levers' mean of the first 40 episodes differs from the base's, paired by seed,
-    by an interval that excludes 0 (the rest: not resolved)."""
-    levers = screens(folder)
-    base = {seed: first_episodes(path)["mean"] for seed, path in levers.get(BASE, {}).items()}
-    found = {"higher": [], "lower": []}
-    total = 0
-    for lever, runs in sorted(levers.items()):
-        common = [s for s in sorted(runs) if s in base]
-        if lever == BASE or len(common) < 2:
-            continue
-        p = paired([first_episodes(runs[s])["mean"] - base[s] for s in common])
-        total += 1
-        if (word := verdict(p)) != "not resolved":
-            found[word].append(f"{lever} {interval(p, 1)}")
-    say = lambda xs: "; ".join(xs) if xs else "none"  # noqa: E731
-    return (
-        f"Of {total} levers on 2 or more seeds, the mean of the first 40 episodes was resolved "
-        f"higher than the base's for {say(found['higher'])}, and lower for {say(found['lower'])}"
-        "; the rest are not resolved."
-    )
-
-
-def screen_pair(a: str, b: str, folder: Path = SCREENS) -> str:
-    """Lever ``a``'s mean of the first 40 episodes minus ``b``'s, paired by seed."""
-    levers = screens(folder)
-    seeds = sorted(set(levers[a]) & set(levers[b]))
-    p = paired([first_episodes(levers[a][s])["mean"] - first_episodes(levers[b][s])["mean"]
-                for s in seeds])  # fmt: skip
-    return (f"{a} minus {b}, the mean of the first 40 episodes, paired by seed "
-            f"({', '.join(map(str, seeds))}): {interval(p, 1)}, {verdict(p)}.")  # fmt: skip
 
 
 def updates_to_solve(folder: Path, solved: int | None) -> int | None:
@@ -205,10 +77,10 @@ def trials_table(columns: Sequence[tuple[str, Path | Sequence[Path], str]]) -> s
         seed_words = "" if evals == {None} else f" (--seed {', '.join(map(str, evals))})"
         lines.append(
             f"| {label} | {','.join(str(r['seed']) for r in rows)} | "
-            f"{_median_and_each(pick('solved_episode'), 0)} | "
-            f"{_median_and_each(pick('first_30'), 0)} | {_median_and_each(pick('score_30'), 1)} | "
-            f"{_median_and_each(pick('updates'), 0)} | "
-            f"{_median_and_each(pick('final_eval'), 2)}{seed_words} |"
+            f"{median_and_each(pick('solved_episode'), 0)} | "
+            f"{median_and_each(pick('first_30'), 0)} | {median_and_each(pick('score_30'), 1)} | "
+            f"{median_and_each(pick('updates'), 0)} | "
+            f"{median_and_each(pick('final_eval'), 2)}{seed_words} |"
         )
     return "\n".join(lines)
 
@@ -264,9 +136,6 @@ def goal_speed_2_table() -> str:
     return "\n".join(lines)
 
 
-FLOORS = "median solved <= 103, none > 106, 30 by episode 30, deployed >= 37, 5 seeds"
-
-
 def floors_table() -> str:
     """The issue's floors against the records: met only on 5 seeds and within each bound."""
     new = trials(FIRST_30, NEW)
@@ -296,13 +165,6 @@ def floors_table() -> str:
                      f"{seeds_list(ratios, 2)} (new / previous)",
                      "met" if len(pairs) >= 5 and max(ratios) <= 1 else
                      "not met" if len(pairs) >= 5 else "open"))  # fmt: skip
-    quiet = quiet_pairs()
-    if quiet:
-        ratios = [n["solved"]["wall_time"] / o["solved"]["wall_time"] for n, o in quiet.values()]
-        rows.append(("the same, each run alone (adaptive threads), paired by seed",
-                     f"{seeds_list(ratios, 2)} (new / previous)",
-                     "met" if len(quiet) >= 5 and max(ratios) <= 1 else
-                     "not met" if len(quiet) >= 5 else "open"))  # fmt: skip
     fast, slow = trials(GOAL_SPEED_2, NEW), trials(OLD_GOAL_SPEED_2, OLD)
     if fast:
         both = sorted(set(fast) & set(slow))
@@ -370,30 +232,38 @@ def default_wall_clock() -> str:
     return quiet_wall_clock(NEW, QUIET)
 
 
-def quiet_pairs() -> dict[int, tuple[dict[str, Any], dict[str, Any]]]:
-    """(new, previous) quiet runs by seed, where both ran."""
-    runs = {(r["setting"], int(r["seed"])): r for r in quiet_runs("*", QUIET)}
-    return {seed: (runs[NEW, seed], runs[OLD, seed])
-            for seed in sorted(s for k, s in runs if k == NEW and (OLD, s) in runs)}  # fmt: skip
-
-
 def quiet_table() -> str:
-    """Both defaults until solved, alone, by seed: the minutes, the solved episode, the ratio."""
-    pairs = quiet_pairs()
-    if not pairs:
-        return "(no quiet pair yet)"
-    lines = ["| seed | new default: solved, min | previous default: solved, min | new / previous |",
-             "|---|---|---|---|"]  # fmt: skip
-    minutes = {}
-    for seed, (new, old) in pairs.items():
-        n, o = new["solved"]["wall_time"] / 60, old["solved"]["wall_time"] / 60
-        minutes[seed] = (n, o)
-        lines.append(f"| {seed} | {new['solved']['episode']}, {n:.2f} | "
-                     f"{old['solved']['episode']}, {o:.2f} | {n / o:.2f} |")  # fmt: skip
-    p = paired([n - o for n, o in minutes.values()])
-    ratio = statistics.median(n / o for n, o in minutes.values())
-    hosts = sorted({host_name(r["host"]) for pair in pairs.values() for r in pair})
-    lines += ["", f"New minus previous, paired by seed: {interval(p, 2)} min "
-              f"({verdict(p, 'slower', 'faster')}; {len(pairs)} seeds), the median ratio "
-              f"{ratio:.2f}; {' and '.join(hosts)}."]  # fmt: skip
-    return "\n".join(lines)
+    """The default's runs until solved, each alone (adaptive threads): the solved episode and the
+    minutes, by seed, and what profiling cost them."""
+    runs = quiet_runs(NEW, QUIET)
+    if not runs:
+        return "(no quiet run yet)"
+    lines = ["| seed | solved episode | wall clock to solve (min) | host |", "|---|---|---|---|"]
+    for run in runs:
+        minutes = run["solved"]["wall_time"] / 60
+        lines.append(f"| {run['seed']} | {run['solved']['episode']} | {minutes:.2f} | "
+                     f"{host_name(run['host'])} |")  # fmt: skip
+    return "\n".join([*lines, "", f"Beside them, {quiet_profiling()}."])
+
+
+def quiet_profiling() -> str:
+    """What profiling costs the default's runs measured alone: its rounds until solved and its
+    final round, against the whole (episodes' wall clock to solve, the rounds, the final)."""
+    runs = quiet_runs(NEW, QUIET)
+    if not runs:
+        return "(no quiet run yet)"
+    rounds, finals, shares = [], [], []
+    for run in runs:
+        solved = run["solved"]["episode"]
+        mine = [r["eval_time"] for r in run["records"]
+                if r["event"] == "profiling" and r["episode"] <= solved]  # fmt: skip
+        final = run["final"]["eval_time"]
+        rounds += mine
+        finals.append(final)
+        spent = sum(mine) + final
+        shares.append(100 * spent / (run["solved"]["wall_time"] + spent))
+    return (
+        f"its profiling rounds until solved took {span(rounds)} s each and the final round "
+        f"{span(finals)} s: {span(shares)}% of a run (median {statistics.median(shares):.1f}%, "
+        f"{len(runs)} seeds)"
+    )

@@ -21,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from benchmarks.report.first_30 import first_episodes
+from benchmarks.report.first_episodes import first_episodes
 
 BIN = Path(sys.executable).parent
 KEEP = ("config.yaml", "metrics.jsonl")

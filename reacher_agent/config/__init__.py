@@ -42,10 +42,8 @@ class ConfigError(ValueError):
 
 class DDPGConfig(Section):
     """The learner: DDPG, or TD3 with ``algorithm: td3``. Defaults are the paper's table but where
-    a study chose otherwise (docs/benchmarks): batch 256 (the update budget), hidden layers
-    [128, 128] and 3-step targets (the size and n-step study), an update every 2 decisions while
-    the last episode scored below 30 and every 8 after, and tau 0.02 (the first-30 study).
-    ``configs/previous-default.yaml`` is the default before that study."""
+    a study chose otherwise (docs/benchmarks): batch 256 (the update budget), [128, 128] and
+    3-step targets (size and n-step), the early updates and tau 0.02 (the first 30 episodes)."""
 
     algorithm: Literal["ddpg", "td3"] = "ddpg"  # DDPG, or TD3 (twin critics, smoothing, delays)
     # the actor's hidden layers
@@ -55,8 +53,7 @@ class DDPGConfig(Section):
     actor_lr: PositiveFloat = 1e-3  # Adam's learning rate for the actor
     critic_lr: PositiveFloat = 1e-3  # Adam's learning rate for the critics
     gamma: UnitInterval = 0.99  # the discount
-    # the target networks' soft-update rate (the paper's is 0.005; at 0.02 the targets follow
-    # the critic sooner while the replay is small: docs/benchmarks/first-30.md)
+    # the target networks' soft-update rate (the paper's: 0.005; docs/benchmarks/first-30.md)
     tau: UnitInterval = 0.02
     reward_scale: PositiveFloat = 1.0  # the learner trains on reward * reward_scale
     batch_size: PositiveInt = 256  # transitions per gradient step
@@ -67,8 +64,7 @@ class DDPGConfig(Section):
     update_every: PositiveInt = 8  # decisions between update rounds
     gradient_steps: PositiveInt = 1  # gradient steps per update round
     # update rounds every early_update_every decisions while the last training episode scored
-    # below early_score, every update_every after (null: update_every throughout): the updates
-    # go where the policy is poor (docs/benchmarks/first-30.md)
+    # below early_score (null: update_every throughout; docs/benchmarks/first-30.md)
     early_update_every: PositiveInt | None = 2
     early_score: float = 30.0  # the training score (mean over the arms) that ends them
     # decisions each target looks ahead: r_t + ... + gamma^(n-1) r_t+n-1 + gamma^n Q'(s_t+n),
@@ -76,8 +72,7 @@ class DDPGConfig(Section):
     n_step: PositiveInt = 3
     ou_theta: NonNegativeFloat = 0.15  # Ornstein-Uhlenbeck noise: its pull back to 0
     # OU sigma is 0.2 in the first episode (the paper's table), then shrinks by ou_sigma_decay
-    # each episode down to ou_sigma_min: training scores carry the noise, and with a constant
-    # 0.2 a policy that scores 38.8 deterministically scores about 35 in training.
+    # each episode down to ou_sigma_min: training scores carry the noise (docs/training.md)
     ou_sigma: NonNegativeFloat = 0.2
     ou_sigma_decay: UnitInterval = 0.98  # sigma's factor per episode
     ou_sigma_min: NonNegativeFloat = 0.05  # sigma's floor
@@ -272,11 +267,9 @@ class Config(Section):
 
     @property
     def pipelined(self) -> bool | None:
-        """``train.pipeline``, with auto resolved: measured (None) where the environment steps
-        apart from the learner anyway (a build, the Editor, ``env.num_envs`` above 1:
-        :mod:`reacher_agent.training.pipeline`); off for one stand-in, which steps in the
-        learner's process (in a process of its own, on 2 cores, it took 0.97-1.14x the time:
-        docs/benchmarks, "The update budget")."""
+        """``train.pipeline``, auto resolved: measured (None) where the environment steps apart
+        from the learner anyway (a build, the Editor, ``env.num_envs`` above 1:
+        :mod:`reacher_agent.training.pipeline`); off for one stand-in (docs/benchmarks)."""
         if self.train.pipeline == "auto":
             return None if self.env.kind == "unity" or self.env.num_envs > 1 else False
         return self.train.pipeline
@@ -339,14 +332,11 @@ def read_yaml(path: Path) -> dict[str, Any]:
 
 # Values a run's saved config.yaml lacks because it was written before the key existed, and
 # the value those runs computed with: a resumed run keeps its arithmetic, and the commands that
-# read a run (export, select, eval's report, sweep summaries) see what it ran, though the default
-# changed since (ddpg.n_step came on 2026-12-21 with 1, the default is 3 since 2026-12-22;
-# ddpg.early_update_every came on 2026-12-25 off, and is 2 since that day's first-30 study).
+# read a run see what it ran, though the default changed since (n_step came with 1 and is 3
+# since 2026-12-22; early_update_every came off and is 2 since 2026-12-25).
 BEFORE_THE_KEY = {("ddpg", "n_step"): 1, ("ddpg", "early_update_every"): None}
-
-# Keys a study added and took out again, and the one value they may still have in a run's
-# saved config.yaml: the value every run computes with now (ddpg.layer_norm, 2026-12-25: it
-# lost in the first-30 study, docs/benchmarks/first-30.md).
+# Keys a study added and removed, with the one value a saved config.yaml may hold for them:
+# what every run computes with now (layer_norm lost in the first-30 study, 2026-12-25).
 REMOVED_KEYS = {("ddpg", "layer_norm"): False}
 
 
@@ -360,15 +350,13 @@ def saved_config(data: Mapping[str, Any]) -> dict[str, Any]:
         if isinstance(out.get(section, {}), dict):
             out.setdefault(section, {}).setdefault(key, value)
     for (section, key), value in REMOVED_KEYS.items():
-        values = out.get(section)
-        if isinstance(values, dict) and key in values:
-            if values[key] != value:
-                raise ConfigError(
-                    f"{section}.{key} is {values[key]!r} in this run's config.yaml: the key was "
-                    f"removed (only {value!r} is computed now), so this version cannot resume "
-                    "or read that run; use the version that wrote it"
-                )
-            del values[key]
+        values = out.get(section) if isinstance(out.get(section), dict) else {}
+        if (saved := values.pop(key, value)) != value:
+            raise ConfigError(
+                f"{section}.{key} is {saved!r} in this run's config.yaml: the key was removed "
+                f"(only {value!r} is computed now), so this version cannot resume or read that "
+                "run; use the version that wrote it"
+            )
     return out
 
 

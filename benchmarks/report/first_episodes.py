@@ -1,0 +1,145 @@
+"""docs/benchmarks/first-30.md's screens (issue 59): 40 episodes of a lever
+(``benchmarks/studies/first_episodes.py``), against the default of then (``base``), from the
+runs' records."""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from benchmarks.report.records import STUDY
+from benchmarks.report.wording import interval, seeds_list, verdict
+from reacher_agent.config import BEFORE_THE_KEY, REMOVED_KEYS, Config
+from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.sweeps.study import paired
+
+SCREENS = STUDY / "first-episodes"
+BASE = "base"  # the screens' name for the default of then (configs/previous-default.yaml)
+
+
+def episode_scores(folder: Path) -> list[float]:
+    """Each training episode's mean score over the arms, in order."""
+    return [r["score_mean"] for r in read_records(Path(folder) / "metrics.jsonl", "episode")]
+
+
+def first_at_30(scores: Sequence[float]) -> int | None:
+    """The first training episode whose mean score over the arms reached 30."""
+    return next((i + 1 for i, s in enumerate(scores) if s >= 30.0), None)
+
+
+def first_episodes(folder: Path) -> dict[str, Any]:
+    """What a screen reads of a run's records: the scores at episodes 10, 20, 30 and 40, the
+    first episode scoring 30, the mean of the episodes run."""
+    scores = episode_scores(folder)
+    return {
+        "at": {n: round(scores[n - 1], 2) for n in (10, 20, 30, 40) if len(scores) >= n},
+        "first_30": first_at_30(scores),
+        "mean": round(sum(scores) / len(scores), 2),
+        "episodes": len(scores),
+    }
+
+
+def _flat(config: dict[str, Any]) -> dict[str, Any]:
+    return {f"{section}.{key}": value for section, values in config.items()
+            if isinstance(values, dict) for key, value in values.items()}  # fmt: skip
+
+
+# what a key held in runs whose config.yaml predates it (or, removed, what runs hold now)
+CAME_WITH = {f"{s}.{k}": v for (s, k), v in {**BEFORE_THE_KEY, **REMOVED_KEYS}.items()}
+
+
+def lever_sets(folder: Path, base: Path) -> str:
+    """What a screen's run set beside the previous default, from the two runs' config.yaml (a
+    key the base's lacks counts as what it came with, else today's default)."""
+    mine, theirs = (_flat(yaml.safe_load((f / "config.yaml").read_text())) for f in (folder, base))
+    defaults = _flat(Config().to_dict())
+
+    def base_value(key: str) -> Any:
+        return theirs[key] if key in theirs else CAME_WITH.get(key, defaults.get(key))
+
+    keys = sorted(k for k in mine if k != "train.seed" and mine[k] != base_value(k))
+    return ", ".join(f"`{k.split('.', 1)[1]}` {mine[k]}" for k in keys) or "(the default then)"
+
+
+def screens(folder: Path = SCREENS) -> dict[str, dict[int, Path]]:
+    """Each lever's run folders by seed."""
+    out: dict[str, dict[int, Path]] = {}
+    for path in sorted(Path(folder).glob("*_seed-*")):
+        lever, _, seed = path.name.rpartition("_seed-")
+        out.setdefault(lever, {})[int(seed)] = path
+    return out
+
+
+def median_and_each(values: Sequence[float | None], digits: int) -> str:
+    shown = [v for v in values if v is not None]
+    if not shown:
+        return "-"
+    return f"{statistics.median(shown):.{digits}f} ({seeds_list(values, digits)})"
+
+
+def screen_table(folder: Path = SCREENS) -> str:
+    """Every lever's first 40 episodes, best score at episode 30 first; the previous default
+    (``base``) on top, and what each lever set beside it."""
+    levers = screens(folder)
+    if BASE not in levers:
+        return "(no screen of the base yet)"
+    base = levers[BASE]
+    base_mean = {seed: first_episodes(path)["mean"] for seed, path in base.items()}
+    rows = []
+    for lever, runs in levers.items():
+        seeds = sorted(runs)
+        read = [first_episodes(runs[s]) for s in seeds]
+        at = {n: [r["at"].get(n) for r in read] for n in (20, 30)}
+        firsts = [r["first_30"] for r in read]
+        means = [r["mean"] for r in read]
+        against = "-"
+        if lever != BASE and (common := [s for s in seeds if s in base_mean]):
+            p = paired([means[seeds.index(s)] - base_mean[s] for s in common])
+            against = interval(p, 1) + ("" if p["ci_t"] is None else f", {verdict(p)}")
+        rows.append((lever == BASE, statistics.median(means), lever,
+                     f"| {lever} | {lever_sets(runs[seeds[0]], base[min(base)])} | "
+                     f"{','.join(map(str, seeds))} | {median_and_each(at[20], 1)} | "
+                     f"{median_and_each(at[30], 1)} | {median_and_each(means, 1)} | "
+                     f"{against} | {seeds_list(firsts)} |"))  # fmt: skip
+    rows.sort(key=lambda r: (not r[0], -r[1], r[2]))
+    return "\n".join(["| lever | sets | seeds | score at episode 20 | score at episode 30 | "
+                      "mean of episodes 1-40 | that mean minus the base's, paired | first "
+                      "episode >= 30 |",
+                      "|---|---|---|---|---|---|---|---|", *(r[3] for r in rows)])  # fmt: skip
+
+
+def screen_resolved(folder: Path = SCREENS) -> str:
+    """Which levers' mean of the first 40 episodes differs from the base's, paired by seed,
+    by an interval that excludes 0 (the rest: not resolved)."""
+    levers = screens(folder)
+    base = {seed: first_episodes(path)["mean"] for seed, path in levers.get(BASE, {}).items()}
+    found = {"higher": [], "lower": []}
+    total = 0
+    for lever, runs in sorted(levers.items()):
+        common = [s for s in sorted(runs) if s in base]
+        if lever == BASE or len(common) < 2:
+            continue
+        p = paired([first_episodes(runs[s])["mean"] - base[s] for s in common])
+        total += 1
+        if (word := verdict(p)) != "not resolved":
+            found[word].append(f"{lever} {interval(p, 1)}")
+    say = lambda xs: "; ".join(xs) if xs else "none"  # noqa: E731
+    return (
+        f"Of {total} levers on 2 or more seeds, the mean of the first 40 episodes was resolved "
+        f"higher than the base's for {say(found['higher'])}, and lower for {say(found['lower'])}"
+        "; the rest are not resolved."
+    )
+
+
+def screen_pair(a: str, b: str, folder: Path = SCREENS) -> str:
+    """Lever ``a``'s mean of the first 40 episodes minus ``b``'s, paired by seed."""
+    levers = screens(folder)
+    seeds = sorted(set(levers[a]) & set(levers[b]))
+    p = paired([first_episodes(levers[a][s])["mean"] - first_episodes(levers[b][s])["mean"]
+                for s in seeds])  # fmt: skip
+    return (f"{a} minus {b}, the mean of the first 40 episodes, paired by seed "
+            f"({', '.join(map(str, seeds))}): {interval(p, 1)}, {verdict(p)}.")  # fmt: skip
