@@ -27,6 +27,13 @@ def at_the_root(monkeypatch):
     monkeypatch.chdir(ROOT)  # the records' paths are the repository's
 
 
+def host_record(family=25):
+    return json.dumps({"event": "host", "cpu_model": "AMD EPYC", "cpu_family": family,
+                       "cpu_model_number": 1, "cpu_stepping": 1, "mkl_branch": "NONE,STRICT",
+                       "torch_cpu_capability": "AVX2", "reproducibility": "machine",
+                       "products_repeat_for_any_thread_count": True}) + "\n"  # fmt: skip
+
+
 def test_an_interval_that_crosses_zero_is_not_resolved_whatever_its_mean():
     crossing, above, below = (
         paired([3.0, -1.0, 4.0]),
@@ -127,7 +134,9 @@ def test_the_floors_are_met_only_on_enough_seeds_and_by_their_bounds(tmp_path, m
         folder.mkdir(parents=True)
         row = {"setting": setting, "seed": seed, "solved_episode": solved, "final_eval": final}
         (folder / "trial.json").write_text(json.dumps(row))
+        (folder / "metrics.jsonl").write_text(host_record())
 
+    report_records.trial_host.cache_clear()
     monkeypatch.setattr(size_nstep, "STUDY", tmp_path)
     monkeypatch.setattr(size_nstep, "SIZE_NSTEP", tmp_path / "size-nstep")
     monkeypatch.setattr(size_nstep, "SIZE_NSTEP_QUIET", tmp_path / "quiet")
@@ -165,16 +174,24 @@ def test_settings_are_paired_with_any_base_in_the_measures_asked(tmp_path, monke
             (folder / "trial.json").write_text(json.dumps(
                 {"setting": setting, "seed": seed, "solved_episode": solved,
                  "worst_drop_after_solving": drop}))  # fmt: skip
+            # c's seed 1 ran on another kind of host than a's: that pair is left out
+            (folder / "metrics.jsonl").write_text(host_record(23 if (setting, seed) == ("c", 1)
+                                                              else 25))  # fmt: skip
+    report_records.trial_host.cache_clear()
     measures = ["solved_episode", "worst_drop_after_solving"]
     text = size_nstep.size_nstep_against("a", ["b"], measures)
     header, _, row = text.splitlines()[2:]
-    assert header == "| setting | seeds paired with a | solved episode | worst drop after solving |"
+    assert header == ("| setting | seeds paired with a | left out (another host) | solved episode "
+                      "| worst drop after solving |")  # fmt: skip
     # b - a: +4, +5, +4 episodes (later: the interval is above 0); +0.5, +0.6, +0.5 in the drop
-    assert row.startswith("| b | 0, 1, 2 | +4.33 [") and "], later |" in row
+    assert row.startswith("| b | 0, 1, 2 | - | +4.33 [") and "], later |" in row
     assert row.endswith("], larger |")
-    assert text.startswith("Paired by seed against a, mean [95% t interval]; 2 intervals")
+    assert text.startswith("Paired by seed against a where both trials ran on one kind of host")
     every = size_nstep.size_nstep_against("a", metrics=["solved_episode"])
-    assert [r.split(" | ")[1] for r in every.splitlines()[4:]] == ["0, 1, 2", "0, 1"]  # b, c
+    assert [r.split(" | ")[1:3] for r in every.splitlines()[4:]] == [
+        ["0, 1, 2", "-"],
+        ["0", "1"],
+    ]  # b, c
 
 
 def test_the_first_30_floors_are_met_only_on_five_seeds_within_their_bounds(tmp_path, monkeypatch):
@@ -186,8 +203,11 @@ def test_the_first_30_floors_are_met_only_on_five_seeds_within_their_bounds(tmp_
         (folder / "trial.json").write_text(json.dumps(row))
         episodes = [{"event": "episode", "episode": i + 1, "score_mean": s, "updates": 10 * i}
                     for i, s in enumerate(scores)]  # fmt: skip
-        (folder / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in episodes))
+        (folder / "metrics.jsonl").write_text(
+            host_record() + "".join(json.dumps(r) + "\n" for r in episodes)
+        )
 
+    report_records.trial_host.cache_clear()
     for name in ("FIRST_30", "PAIRS", "GOAL_SPEED_2", "OLD_GOAL_SPEED_2"):
         monkeypatch.setattr(first_30, name, tmp_path / name)
     new, old = first_30.NEW, first_30.OLD

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.report.first_episodes import episode_scores, first_at_30, median_and_each
-from benchmarks.report.records import STUDY, trial_rows
+from benchmarks.report.records import STUDY, trial_host, trial_rows
 from benchmarks.report.size_nstep import default_wall_clock as quiet_wall_clock
 from benchmarks.report.size_nstep import quiet_runs
 from benchmarks.report.wording import interval, seeds_list, span, verdict
@@ -48,8 +48,14 @@ def trials(folders: Path | Sequence[Path], setting: str) -> dict[int, dict[str, 
             scores = episode_scores(run)
             updates = updates_to_solve(run, row["solved_episode"])
             out[row["seed"]] = {**row, "first_30": first_at_30(scores), "score_30": scores[29],
-                                "updates": updates}  # fmt: skip
+                                "updates": updates, "folder": run}  # fmt: skip
     return dict(sorted(out.items()))
+
+
+def one_host(a: dict[int, dict[str, Any]], b: dict[int, dict[str, Any]]) -> list[int]:
+    """The seeds whose trials in ``a`` and ``b`` ran on one kind of host: those that pair."""
+    return [s for s in sorted(set(a) & set(b))
+            if trial_host(a[s]["folder"]) == trial_host(b[s]["folder"])]  # fmt: skip
 
 
 def previous_default() -> dict[int, dict[str, Any]]:
@@ -191,7 +197,7 @@ def against_previous(metrics: Sequence[tuple[str, str, tuple[str, str], int]] = 
     """The new default minus the previous one (its trials beside the new one's), paired by
     seed."""
     new, old = trials(FIRST_30, NEW), previous_default()
-    seeds = sorted(set(new) & set(old))
+    seeds = one_host(new, old)
     if not seeds:
         return "(no seed of the new default finished yet)"
     lines = [
@@ -210,7 +216,7 @@ def against_previous(metrics: Sequence[tuple[str, str, tuple[str, str], int]] = 
 def first_30_finding() -> tuple[str, str, str]:
     """The index's row of the first-30 study."""
     new, old = trials(FIRST_30, NEW), previous_default()
-    seeds = sorted(set(new) & set(old))
+    seeds = one_host(new, old)
     solved = paired([new[s]["solved_episode"] - old[s]["solved_episode"] for s in seeds])
     first = paired([new[s]["first_30"] - old[s]["first_30"] for s in seeds])
     final = paired([new[s]["final_eval"] - old[s]["final_eval"] for s in seeds])

@@ -9,7 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from reacher_agent.sweeps.study import summarize
+from reacher_agent.metrics.jsonl import read_records
+from reacher_agent.sweeps.study import host_name, paths_key, summarize
 
 STUDY = Path("benchmarks/study")
 
@@ -17,6 +18,15 @@ STUDY = Path("benchmarks/study")
 def trial_rows(folder: Path) -> list[dict[str, Any]]:
     """Every finished trial's ``trial.json`` in a study folder of update_budget.py's."""
     return [json.loads(p.read_text()) for p in sorted(Path(folder).glob("*/trial.json"))]
+
+
+@functools.cache
+def trial_host(folder: Path) -> tuple[Any, ...]:
+    """What a trial's curve depends on of the machine it ran on (its first ``host`` record):
+    the code paths, the thread count where that matters, and the CPU by family, model and
+    stepping, so that two trials pair by seed only where they ran on one kind of host."""
+    [host, *_] = read_records(Path(folder) / "metrics.jsonl", "host")
+    return (*paths_key(host), host_name(host))
 
 
 # a study: its folders, the name on the page of each group (summarize's labels), and the groups

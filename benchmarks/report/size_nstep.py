@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.report.records import STUDY, trial_rows
+from benchmarks.report.records import STUDY, trial_host, trial_rows
 from benchmarks.report.trial_tables import trial_table
 from benchmarks.report.wording import interval, seeds_list, verdict
 from reacher_agent.metrics.jsonl import read_records
@@ -56,18 +56,26 @@ def size_nstep_against(
     metrics: Sequence[str] = ("solved_episode", "first_deterministic_30", "final_eval"),
 ) -> str:
     """Each setting (of ``settings``; every other one by default) minus ``base``, paired by
-    seed where both ran, in ``metrics`` (keys of :data:`AGAINST_METRICS`)."""
+    seed where both ran on one kind of host (:func:`trial_host`), in ``metrics`` (keys of
+    :data:`AGAINST_METRICS`); the seeds left out for another host are named."""
     rows = trial_rows(SIZE_NSTEP)
     if not any(r["setting"] == base for r in rows):
         return f"(no trial of {base} finished yet: nothing to pair with)"
     by = {(r["setting"], r["seed"]): r for r in rows}
-    lines = [f"| setting | seeds paired with {base} | "
+
+    def host(setting: str, seed: int) -> tuple:
+        return trial_host(SIZE_NSTEP / f"{setting}_seed-{seed}")
+
+    lines = [f"| setting | seeds paired with {base} | left out (another host) | "
              + " | ".join(AGAINST_METRICS[key][0] for key in metrics) + " |",
-             "|---" * (len(metrics) + 2) + "|"]  # fmt: skip
+             "|---" * (len(metrics) + 3) + "|"]  # fmt: skip
     count = 0
     for setting in settings or sorted({r["setting"] for r in rows} - {base}):
-        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+        both = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+        seeds = [s for s in both if host(setting, s) == host(base, s)]
+        apart = ", ".join(str(s) for s in both if s not in seeds) or "-"
         if not seeds:
+            lines.append(f"| {setting} | - | {apart} |" + " - |" * len(metrics))
             continue
         cells = []
         for key in metrics:
@@ -75,10 +83,11 @@ def size_nstep_against(
             words = AGAINST_METRICS[key][1]
             cells.append(interval(p) + ("" if p["ci_t"] is None else f", {verdict(p, *words)}"))
             count += p["ci_t"] is not None
-        lines.append(f"| {setting} | {', '.join(map(str, seeds))} | " + " | ".join(cells) + " |")
+        lines.append(f"| {setting} | {', '.join(map(str, seeds))} | {apart} | "
+                     + " | ".join(cells) + " |")  # fmt: skip
     return (
-        f"Paired by seed against {base}, mean [95% t interval]; {count} intervals, "
-        "uncorrected:\n\n" + "\n".join(lines)
+        f"Paired by seed against {base} where both trials ran on one kind of host, mean [95% t "
+        f"interval]; {count} intervals, uncorrected:\n\n" + "\n".join(lines)
     )
 
 
@@ -108,12 +117,15 @@ def goal_speed_2_solved(setting: str = CHOSEN) -> list[int | None]:
 
 
 def chosen_against(chosen: str = CHOSEN, base: str = TODAY) -> tuple[list, list, dict, dict]:
-    """The chosen setting's trials, those of its seeds that ``base`` ran too, and the paired
-    differences on them: the deployed model's, the solved episode's."""
+    """The chosen setting's trials, those of its seeds that ``base`` ran too on one kind of host
+    (:func:`trial_host`), and the paired differences on them: the deployed model's, the solved
+    episode's."""
     rows = trial_rows(SIZE_NSTEP)
     mine = sorted((r for r in rows if r["setting"] == chosen), key=lambda r: r["seed"])
     theirs = {r["seed"]: r for r in rows if r["setting"] == base}
-    shared = [r for r in mine if r["seed"] in theirs]
+    host = lambda setting, seed: trial_host(SIZE_NSTEP / f"{setting}_seed-{seed}")  # noqa: E731
+    shared = [r for r in mine if r["seed"] in theirs
+              and host(chosen, r["seed"]) == host(base, r["seed"])]  # fmt: skip
     p = paired([r["final_eval"] - theirs[r["seed"]]["final_eval"] for r in shared])
     q = paired([r["solved_episode"] - theirs[r["seed"]]["solved_episode"] for r in shared])
     return mine, shared, p, q
