@@ -91,7 +91,7 @@ def size_nstep_against(
     )
 
 
-CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default since 2026-12-22
+CHOSEN = "4x1-b256-h128x128-n3"  # the study's finalist, the default 2026-12-22 to -25
 
 
 def quiet_runs(setting: str = "*", where: Path | None = None) -> list[dict[str, Any]]:
@@ -189,7 +189,7 @@ def size_nstep_finding() -> tuple[str, str, str]:
     goal2 = goal_speed_2_solved()
     return (
         "The networks' size and n-step targets (issue 48)",
-        f"{CHOSEN} (the default since 2026-12-22) against {TODAY} on seeds "
+        f"{CHOSEN} (the default from 2026-12-22 to -25) against {TODAY} on seeds "
         f"{', '.join(str(r['seed']) for r in shared)}: solved {interval(q)}, "
         f"{verdict(q, 'later', 'earlier')}; deployed model {interval(p)}, {verdict(p)}; at "
         f"`goal_speed` 2 it solved at {seeds_list(goal2)} ({len(goal2)} seeds)",
