@@ -192,6 +192,13 @@ def test_settings_are_paired_with_any_base_in_the_measures_asked(tmp_path, monke
         ["0, 1, 2", "-"],
         ["0", "1"],
     ]  # b, c
+    # the same pairs in words: b later on all three; c on its one same-host seed, no interval
+    assert size_nstep.against_in_words("a", "b", ["solved_episode"]) == (
+        "b against a, on the 3 seeds paired (0, 1, 2): solved episode later."
+    )
+    assert size_nstep.against_in_words("a", "c", ["solved_episode"]).endswith(
+        "on the 1 seeds paired (0): solved episode not resolved."
+    )
 
 
 def test_the_first_30_floors_are_met_only_on_five_seeds_within_their_bounds(tmp_path, monkeypatch):

@@ -262,3 +262,22 @@ def td3_against_ddpg(setting: str = CHOSEN) -> str:
         f"{interval(solved)}, {verdict(solved, 'later', 'earlier')}; deployed model "
         f"{interval(final)}, {verdict(final)}."
     )
+
+
+def against_in_words(
+    base: str, setting: str, metrics: Sequence[str] = tuple(AGAINST_METRICS)
+) -> str:
+    """``setting`` minus ``base`` in words, paired as :func:`size_nstep_against` pairs: each
+    measure's verdict on the seeds both ran on one kind of host."""
+    by = {(r["setting"], r["seed"]): r for r in trial_rows(SIZE_NSTEP)}
+    seeds = [s for (name, s) in sorted(by) if name == setting and (base, s) in by
+             and trial_host(SIZE_NSTEP / f"{setting}_seed-{s}")
+             == trial_host(SIZE_NSTEP / f"{base}_seed-{s}")]  # fmt: skip
+    if not seeds:
+        return f"{setting} against {base}: no seed ran both on one kind of host, so no pair."
+    words = []
+    for key in metrics:
+        p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
+        words.append(f"{AGAINST_METRICS[key][0]} {verdict(p, *AGAINST_METRICS[key][1])}")
+    return (f"{setting} against {base}, on the {len(seeds)} seeds paired "
+            f"({', '.join(map(str, seeds))}): {'; '.join(words)}.")  # fmt: skip
