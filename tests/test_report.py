@@ -11,6 +11,7 @@ from benchmarks.report import (
     first_30,
     first_episodes,
     index,
+    pipelining,
     size_nstep,
     sweep_tables,
     update_budget,
@@ -267,3 +268,19 @@ def test_a_screen_names_what_its_lever_set_beside_the_base_from_the_records(tmp_
     table = first_episodes.screen_table(tmp_path).splitlines()
     assert table[2].startswith("| base | (the default then) | 0 | 19.0 (19.0) | 29.0 (29.0) |")
     assert "first episode >= 30" in table[0] and table[3].startswith("| tau-0.01 | `tau` 0.01 |")
+
+
+def test_pipelinings_verdict_in_words_is_its_records_intervals():
+    d = report_records.compared("pipeline", "pipeline=True", "pipeline=False")
+    text = pipelining.pipelining_in_words()
+    assert f"solved episode {wording.interval(d['solved'])}, not resolved" in text
+    assert f"final policy {wording.interval(d['final_eval'])}, not resolved" in text
+
+
+def test_the_update_budgets_verdicts_in_words_follow_its_paired_table():
+    text = update_budget.against_in_words("1x1")
+    table = update_budget.update_budget_against("1x1")
+    later = [r.split(" | ")[0].lstrip("| ") for r in table.splitlines() if "], later |" in r]
+    assert later and text.startswith(f"Against 1x1, paired by seed, the solved episode: later: "
+                                     f"{', '.join(later)};")  # fmt: skip
+    assert "one seed: 20x5, 8x1, 8x1-b256" in text  # one pair each: no interval

@@ -28,3 +28,15 @@ def pipeline_table() -> str:
     return ("\n".join(lines) + f"\n\n3 intervals, uncorrected: "
             f"{'none resolved' if verdicts == {'not resolved'} else 'see the table'}; these "
             f"seeds could not have detected less than about {detectable}.")  # fmt: skip
+
+
+def pipelining_in_words() -> str:
+    """What pipelining did to what was learned, pipelined minus unpipelined, paired by seed:
+    the solved episode and the final policy, each with its interval and verdict."""
+    d = compared("pipeline", "pipeline=True", "pipeline=False")
+    seeds = len(study("pipeline")["pipeline=False"]["seeds"])
+    return (
+        f"Pipelined minus unpipelined, paired by seed ({seeds} seeds): solved episode "
+        f"{interval(d['solved'])}, {verdict(d['solved'], 'later', 'earlier')}; final policy "
+        f"{interval(d['final_eval'])}, {verdict(d['final_eval'])}."
+    )

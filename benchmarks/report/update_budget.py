@@ -84,3 +84,28 @@ def profiling_share() -> str:
     one = share(r for r in rows if r["setting"] == "1x1")
     rest = share(r for r in rows if r["setting"] != "1x1")
     return f"{span(one, 2)}% at 1x1, {span(rest, 2)}% at the others"
+
+
+def against_in_words(base: str = "1x1") -> str:
+    """update_budget_against's verdicts in words: which schedules solve later or earlier than
+    ``base`` (paired by seed), which are not resolved, which ran one seed; the final policies."""
+    rows = trial_rows(UPDATE_BUDGET)
+    by = {(r["setting"], r["seed"]): r for r in rows}
+    solved: dict[str, list[str]] = {}
+    final: dict[str, list[str]] = {}
+    for setting in sorted({r["setting"] for r in rows} - {base}):
+        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+        for key, words, out in (("solved_episode", ("later", "earlier"), solved),
+                                ("final_eval", ("higher", "lower"), final)):  # fmt: skip
+            p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
+            word = "one seed" if p["ci_t"] is None else verdict(p, *words)
+            out.setdefault(word, []).append(setting)
+
+    def say(groups: dict[str, list[str]], order: tuple[str, ...]) -> str:
+        return "; ".join(f"{word}: {', '.join(groups[word])}" for word in order if word in groups)
+
+    return (
+        f"Against {base}, paired by seed, the solved episode: "
+        f"{say(solved, ('later', 'earlier', 'not resolved', 'one seed'))}. The final policy: "
+        f"{say(final, ('higher', 'lower', 'not resolved', 'one seed'))}."
+    )
