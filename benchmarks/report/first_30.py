@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.report.first_episodes import episode_scores, first_at_30, median_and_each
-from benchmarks.report.records import STUDY, trial_host, trial_rows
+from benchmarks.report.records import STUDY, same_host, trial_rows
 from benchmarks.report.size_nstep import default_wall_clock as quiet_wall_clock
 from benchmarks.report.size_nstep import quiet_runs
 from benchmarks.report.wording import interval, seeds_list, span, verdict
@@ -54,8 +54,7 @@ def trials(folders: Path | Sequence[Path], setting: str) -> dict[int, dict[str, 
 
 def one_host(a: dict[int, dict[str, Any]], b: dict[int, dict[str, Any]]) -> list[int]:
     """The seeds whose trials in ``a`` and ``b`` ran on one kind of host: those that pair."""
-    return [s for s in sorted(set(a) & set(b))
-            if trial_host(a[s]["folder"]) == trial_host(b[s]["folder"])]  # fmt: skip
+    return [s for s in sorted(set(a) & set(b)) if same_host(a[s]["folder"], b[s]["folder"])]
 
 
 def previous_default() -> dict[int, dict[str, Any]]:

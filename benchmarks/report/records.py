@@ -29,6 +29,11 @@ def trial_host(folder: Path) -> tuple[Any, ...]:
     return (*paths_key(host), host_name(host))
 
 
+def same_host(a: Path, b: Path) -> bool:
+    """Whether two trials' folders ran on one kind of host (:func:`trial_host`): they pair."""
+    return trial_host(Path(a)) == trial_host(Path(b))
+
+
 # a study: its folders, the name on the page of each group (summarize's labels), and the groups
 # besides vanilla that its comparisons are against
 STUDIES: dict[str, tuple[tuple[str, ...], dict[str, str], tuple[str, ...]]] = {

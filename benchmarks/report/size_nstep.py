@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.report.records import STUDY, trial_host, trial_rows
+from benchmarks.report.records import STUDY, same_host, trial_rows
 from benchmarks.report.trial_tables import trial_table
 from benchmarks.report.wording import interval, seeds_list, verdict
 from reacher_agent.metrics.jsonl import read_records
@@ -41,6 +41,13 @@ def size_nstep_table(folder: Path = SIZE_NSTEP) -> str:
     return "\n".join([header, "|---" * (header.count(" | ") + 1) + "|", *map(drop, body)])
 
 
+def one_host_seeds(setting: str, base: str, seeds: Sequence[int]) -> list[int]:
+    """Those of ``seeds`` whose trials of ``setting`` and ``base`` in this study ran on one kind
+    of host (:func:`~benchmarks.report.records.same_host`): the seeds that pair."""
+    folder = lambda name, seed: SIZE_NSTEP / f"{name}_seed-{seed}"  # noqa: E731
+    return [s for s in seeds if same_host(folder(setting, s), folder(base, s))]
+
+
 AGAINST_METRICS = {  # a trial's key: its column, and the words for a difference above and below 0
     "solved_episode": ("solved episode", ("later", "earlier")),
     "first_deterministic_30": ("first deterministic >= 30", ("later", "earlier")),
@@ -62,17 +69,13 @@ def size_nstep_against(
     if not any(r["setting"] == base for r in rows):
         return f"(no trial of {base} finished yet: nothing to pair with)"
     by = {(r["setting"], r["seed"]): r for r in rows}
-
-    def host(setting: str, seed: int) -> tuple:
-        return trial_host(SIZE_NSTEP / f"{setting}_seed-{seed}")
-
     lines = [f"| setting | seeds paired with {base} | left out (another host) | "
              + " | ".join(AGAINST_METRICS[key][0] for key in metrics) + " |",
              "|---" * (len(metrics) + 3) + "|"]  # fmt: skip
     count = 0
     for setting in settings or sorted({r["setting"] for r in rows} - {base}):
         both = sorted(s for (name, s) in by if name == setting and (base, s) in by)
-        seeds = [s for s in both if host(setting, s) == host(base, s)]
+        seeds = one_host_seeds(setting, base, both)
         apart = ", ".join(str(s) for s in both if s not in seeds) or "-"
         if not seeds:
             lines.append(f"| {setting} | - | {apart} |" + " - |" * len(metrics))
@@ -123,9 +126,8 @@ def chosen_against(chosen: str = CHOSEN, base: str = TODAY) -> tuple[list, list,
     rows = trial_rows(SIZE_NSTEP)
     mine = sorted((r for r in rows if r["setting"] == chosen), key=lambda r: r["seed"])
     theirs = {r["seed"]: r for r in rows if r["setting"] == base}
-    host = lambda setting, seed: trial_host(SIZE_NSTEP / f"{setting}_seed-{seed}")  # noqa: E731
-    shared = [r for r in mine if r["seed"] in theirs
-              and host(chosen, r["seed"]) == host(base, r["seed"])]  # fmt: skip
+    pairing = one_host_seeds(chosen, base, [r["seed"] for r in mine if r["seed"] in theirs])
+    shared = [r for r in mine if r["seed"] in pairing]
     p = paired([r["final_eval"] - theirs[r["seed"]]["final_eval"] for r in shared])
     q = paired([r["solved_episode"] - theirs[r["seed"]]["solved_episode"] for r in shared])
     return mine, shared, p, q
@@ -270,9 +272,8 @@ def against_in_words(
     """``setting`` minus ``base`` in words, paired as :func:`size_nstep_against` pairs: each
     measure's verdict on the seeds both ran on one kind of host."""
     by = {(r["setting"], r["seed"]): r for r in trial_rows(SIZE_NSTEP)}
-    seeds = [s for (name, s) in sorted(by) if name == setting and (base, s) in by
-             and trial_host(SIZE_NSTEP / f"{setting}_seed-{s}")
-             == trial_host(SIZE_NSTEP / f"{base}_seed-{s}")]  # fmt: skip
+    seeds = one_host_seeds(setting, base, [s for (name, s) in sorted(by)
+                                           if name == setting and (base, s) in by])  # fmt: skip
     if not seeds:
         return f"{setting} against {base}: no seed ran both on one kind of host, so no pair."
     words = []
