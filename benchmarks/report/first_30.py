@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.report.first_episodes import episode_scores, first_at_30, median_and_each
+from benchmarks.report.first_episodes import first_at_30, median_and_each
 from benchmarks.report.records import STUDY, same_host, trial_rows
 from benchmarks.report.size_nstep import default_wall_clock as quiet_wall_clock
 from benchmarks.report.size_nstep import quiet_runs
@@ -28,25 +28,20 @@ NEW = "8x1-b256-h128x128-n3-t0.02-e2"  # the default since 2026-12-25
 OLD = "4x1-b256-h128x128-n3"  # the default before (configs/previous-default.yaml)
 
 
-def updates_to_solve(folder: Path, solved: int | None) -> int | None:
-    """The gradient steps a run made up to its solved episode (the records count them on)."""
-    if solved is None:
-        return None
-    return read_records(Path(folder) / "metrics.jsonl", "episode")[solved - 1]["updates"]
-
-
 def trials(folders: Path | Sequence[Path], setting: str) -> dict[int, dict[str, Any]]:
     """A setting's finished trials by seed (the first folder that has a seed's), each with its
     training scores' first episode at 30 and score at episode 30, and its updates to solve
-    (from its metrics.jsonl)."""
+    (the records count them on: the solved episode's), from its metrics.jsonl."""
     out: dict[int, dict[str, Any]] = {}
     for folder in [folders] if isinstance(folders, Path) else folders:
         for row in trial_rows(folder):
             if row["setting"] != setting or row["seed"] in out:
                 continue
             run = Path(folder) / f"{setting}_seed-{row['seed']}"
-            scores = episode_scores(run)
-            updates = updates_to_solve(run, row["solved_episode"])
+            episodes = read_records(run / "metrics.jsonl", "episode")
+            scores = [r["score_mean"] for r in episodes]
+            solved = row["solved_episode"]
+            updates = None if solved is None else episodes[solved - 1]["updates"]
             out[row["seed"]] = {**row, "first_30": first_at_30(scores), "score_30": scores[29],
                                 "updates": updates, "folder": run}  # fmt: skip
     return dict(sorted(out.items()))
@@ -248,13 +243,14 @@ def quiet_table() -> str:
         minutes = run["solved"]["wall_time"] / 60
         lines.append(f"| {run['seed']} | {run['solved']['episode']} | {minutes:.2f} | "
                      f"{host_name(run['host'])} |")  # fmt: skip
-    return "\n".join([*lines, "", f"Beside them, {quiet_profiling()}."])
+    return "\n".join([*lines, "", f"Beside them, {quiet_profiling(runs)}."])
 
 
-def quiet_profiling() -> str:
-    """What profiling costs the default's runs measured alone: its rounds until solved and its
-    final round, against the whole (episodes' wall clock to solve, the rounds, the final)."""
-    runs = quiet_runs(NEW, QUIET)
+def quiet_profiling(runs: list[dict[str, Any]] | None = None) -> str:
+    """What profiling costs the default's runs measured alone (``runs``, :func:`quiet_runs`'
+    if the caller has not read them): its rounds until solved and its final round, against the
+    whole (episodes' wall clock to solve, the rounds, the final)."""
+    runs = quiet_runs(NEW, QUIET) if runs is None else runs
     if not runs:
         return "(no quiet run yet)"
     rounds, finals, shares = [], [], []

@@ -4,6 +4,7 @@ the model a run deploys (issue 40)."""
 from __future__ import annotations
 
 import json
+from typing import Any
 
 from benchmarks.report.records import STUDY, trial_rows
 from benchmarks.report.trial_tables import final_rounds, trial_table
@@ -24,21 +25,34 @@ def update_budget_table() -> str:
     return trial_table(trial_rows(UPDATE_BUDGET), *quiet_figures())
 
 
+# the measures a schedule is paired on, and the words for a difference above and below 0
+AGAINST = {"solved_episode": ("later", "earlier"), "final_eval": ("higher", "lower"),
+           "last_eval": ("higher", "lower")}  # fmt: skip
+
+
+def paired_against(base: str = "1x1") -> dict[str, tuple[list[int], dict[str, dict[str, Any]]]]:
+    """Each schedule's seeds paired with ``base`` and its difference from it in each measure of
+    :data:`AGAINST`, paired by seed."""
+    rows = trial_rows(UPDATE_BUDGET)
+    by = {(r["setting"], r["seed"]): r for r in rows}
+    out = {}
+    for setting in sorted({r["setting"] for r in rows} - {base}):
+        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+        out[setting] = (seeds, {key: paired([by[setting, s][key] - by[base, s][key]
+                                             for s in seeds]) for key in AGAINST})  # fmt: skip
+    return out
+
+
 def update_budget_against(base: str = "1x1") -> str:
     """Each schedule minus ``base``, paired by seed: the solved episode, the final policy's and
     the last policy's scores."""
-    rows = trial_rows(UPDATE_BUDGET)
-    by = {(r["setting"], r["seed"]): r for r in rows}
     lines = [f"| setting | seeds paired with {base} | solved episode | final policy | "
              "last policy |", "|---|---|---|---|---|"]  # fmt: skip
     count = 0
-    for setting in sorted({r["setting"] for r in rows} - {base}):
-        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
+    for setting, (seeds, ps) in paired_against(base).items():
         cells = []
-        for key, words in (("solved_episode", ("later", "earlier")),
-                           ("final_eval", ("higher", "lower")),
-                           ("last_eval", ("higher", "lower"))):  # fmt: skip
-            p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
+        for key, words in AGAINST.items():
+            p = ps[key]
             cells.append(interval(p) + ("" if p["ci_t"] is None else f", {verdict(p, *words)}"))
             count += p["ci_t"] is not None
         lines.append(f"| {setting} | {', '.join(map(str, seeds))} | " + " | ".join(cells) + " |")
@@ -89,23 +103,18 @@ def profiling_share() -> str:
 def against_in_words(base: str = "1x1") -> str:
     """update_budget_against's verdicts in words: which schedules solve later or earlier than
     ``base`` (paired by seed), which are not resolved, which ran one seed; the final policies."""
-    rows = trial_rows(UPDATE_BUDGET)
-    by = {(r["setting"], r["seed"]): r for r in rows}
-    solved: dict[str, list[str]] = {}
-    final: dict[str, list[str]] = {}
-    for setting in sorted({r["setting"] for r in rows} - {base}):
-        seeds = sorted(s for (name, s) in by if name == setting and (base, s) in by)
-        for key, words, out in (("solved_episode", ("later", "earlier"), solved),
-                                ("final_eval", ("higher", "lower"), final)):  # fmt: skip
-            p = paired([by[setting, s][key] - by[base, s][key] for s in seeds])
-            word = "one seed" if p["ci_t"] is None else verdict(p, *words)
+    groups: dict[str, dict[str, list[str]]] = {"solved_episode": {}, "final_eval": {}}
+    for setting, (_, ps) in paired_against(base).items():
+        for key, out in groups.items():
+            p = ps[key]
+            word = "one seed" if p["ci_t"] is None else verdict(p, *AGAINST[key])
             out.setdefault(word, []).append(setting)
 
-    def say(groups: dict[str, list[str]], order: tuple[str, ...]) -> str:
-        return "; ".join(f"{word}: {', '.join(groups[word])}" for word in order if word in groups)
+    def say(key: str) -> str:
+        order = (*AGAINST[key], "not resolved", "one seed")
+        return "; ".join(f"{w}: {', '.join(groups[key][w])}" for w in order if w in groups[key])
 
     return (
-        f"Against {base}, paired by seed, the solved episode: "
-        f"{say(solved, ('later', 'earlier', 'not resolved', 'one seed'))}. The final policy: "
-        f"{say(final, ('higher', 'lower', 'not resolved', 'one seed'))}."
+        f"Against {base}, paired by seed, the solved episode: {say('solved_episode')}. "
+        f"The final policy: {say('final_eval')}."
     )
