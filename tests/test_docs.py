@@ -114,3 +114,34 @@ def test_no_interval_is_written_by_hand():
     # the check itself: an interval in prose is found, one in a block's output is not
     page = "a +1.40 [+0.29, +2.51]\n<!-- [[[cog\nx\n]]] -->\n-0.5 [-1.0, +0.1]\n<!-- [[[end]]] -->"
     assert [n for n, line in outside_generated_blocks(page) if INTERVAL.search(line)] == [1]
+
+
+# an interval's verdict in words: what the generator says of it (wording.verdict), never typed
+VERDICT = re.compile(
+    r"\bnot resolved\b|\b(?:includes|excludes) (?:zero|0)\b"
+    r"|interval (?:is )?(?:above|below) (?:zero|0)"
+    r"|\bresolved (?:higher|lower|earlier|later|faster|slower|smaller|larger|more|fewer)\b",
+    re.IGNORECASE,
+)
+
+
+def hand_verdicts(text: str) -> list[int]:
+    """The lines outside generated blocks that state an interval's verdict; a line that
+    defines the word (quotes "not resolved") is not one."""
+    return [n for n, line in outside_generated_blocks(text)
+            if VERDICT.search(line) and '"not resolved' not in line]  # fmt: skip
+
+
+def test_no_verdict_is_written_by_hand():
+    # a verdict ("not resolved", "an interval above zero") is the generator's reading of an
+    # interval in the records; typed into the prose it outlives the records it was read from
+    pages = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
+    hand = [f"{page.relative_to(ROOT)}:{n}" for page in pages
+            for n in hand_verdicts(page.read_text())]  # fmt: skip
+    assert hand == []
+    page = (
+        'TD3 is not resolved\n"not resolved" means the interval includes zero\n'
+        "<!-- [[[cog\nx\n]]] -->\nthe mean, not resolved\n<!-- [[[end]]] -->\n"
+        "an interval above zero"
+    )
+    assert hand_verdicts(page) == [1, 8]

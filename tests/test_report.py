@@ -12,6 +12,8 @@ from benchmarks.report import (
     first_episodes,
     index,
     pipelining,
+    profiling_runs,
+    reward_profiling,
     size_nstep,
     sweep_tables,
     update_budget,
@@ -284,3 +286,27 @@ def test_the_update_budgets_verdicts_in_words_follow_its_paired_table():
     assert later and text.startswith(f"Against 1x1, paired by seed, the solved episode: later: "
                                      f"{', '.join(later)};")  # fmt: skip
     assert "one seed: 20x5, 8x1, 8x1-b256" in text  # one pair each: no interval
+
+
+def test_profilings_findings_read_each_verdict_from_its_paired_interval():
+    d = report_records.compared("issue26-goal-speed-2", "variant=three_points", "vanilla")
+    text = profiling_runs.seeds_findings()
+    # the one resolved curve measure, with its direction; the worst drop not resolved
+    assert f"the final training score {wording.interval(d['final'])}, lower" in text
+    assert f"the worst drop {wording.interval(d['worst_drop'])}, not resolved" in text
+    assert "is not reproduced here: neither is resolved smaller" in text
+    # a solved episode's difference reads later or earlier, not higher or lower
+    solved = report_records.compared("issue26-default", "variant=three_points", "vanilla")
+    assert f"{wording.interval(solved['solved'])}, later" in reward_profiling.summary()
+    assert "resolved smaller: none" in reward_profiling.which_to_use()
+
+
+def test_a_steadier_curve_is_named_only_where_an_interval_excludes_zero(monkeypatch):
+    below = {"mean": -5.0, "ci_t": [-8.0, -2.0], "p_t": 0.01}
+    across = {"mean": -5.0, "ci_t": [-8.0, 1.0], "p_t": 0.2}
+    monkeypatch.setattr(
+        profiling_runs, "compared", lambda *a: {"worst_drop": across, "episodes_below": below}
+    )
+    monkeypatch.setattr(profiling_runs, "short", lambda key, label: label)
+    found = profiling_runs.steadier([("k", "variant=three_points", "vanilla")])
+    assert found == ["variant=three_points against vanilla, the episodes below 30"]
