@@ -97,8 +97,8 @@ def findings_table() -> str:
         ),
         (
             "Does rewinding the targets and Adam moments with the parameters (`restore: full`, "
-            "scope `actor_critic`) remove the dip after a round (`goal_speed` 2, today's "
-            "schedule)?",
+            "scope `actor_critic`) remove the dip after a round (`goal_speed` 2, the schedule of "
+            "2026-12-18)?",
             f"After the {full_old['n']} rounds that kept `old` the next episode changed by "
             f"{-full_old['mean']:+.2f}; with `restore: parameters` by {-control_old['mean']:+.2f} "
             f"({control_old['n']} rounds); worst drop full - parameters "
@@ -106,7 +106,7 @@ def findings_table() -> str:
             "profiling-restore.md",
         ),
         (
-            "Under today's schedule (`goal_speed` 2, 5 paired seeds), does profiling steady the "
+            "Under the schedule of 2026-12-18 (`goal_speed` 2, 5 paired seeds), does profiling steady the "
             "curve, converge faster, deploy better?",
             f"Worst drop three_points - vanilla {interval(tv['worst_drop'])}, "
             f"{verdict(tv['worst_drop'], 'deeper', 'shallower')}; solved "
