@@ -106,8 +106,8 @@ def findings_table() -> str:
             "profiling-restore.md",
         ),
         (
-            "Under the schedule of 2026-12-18 (`goal_speed` 2, 5 paired seeds), does profiling steady the "
-            "curve, converge faster, deploy better?",
+            "Under the schedule of 2026-12-18 (`goal_speed` 2, 5 paired seeds), does profiling "
+            "steady the curve, converge faster, deploy better?",
             f"Worst drop three_points - vanilla {interval(tv['worst_drop'])}, "
             f"{verdict(tv['worst_drop'], 'deeper', 'shallower')}; solved "
             f"{interval(tv['solved'])}, {verdict(tv['solved'], 'later', 'earlier')}; vanilla, "
