@@ -33,13 +33,15 @@ def first_at_30(scores: Sequence[float]) -> int | None:
 
 def first_episodes(folder: Path) -> dict[str, Any]:
     """What a screen reads of a run's records: the scores at episodes 10, 20, 30 and 40, the
-    first episode scoring 30, the mean of the episodes run."""
-    scores = episode_scores(folder)
+    first episode scoring 30, the mean of the episodes run, the minutes they took."""
+    episodes = read_records(Path(folder) / "metrics.jsonl", "episode")
+    scores = [r["score_mean"] for r in episodes]
     return {
         "at": {n: round(scores[n - 1], 2) for n in (10, 20, 30, 40) if len(scores) >= n},
         "first_30": first_at_30(scores),
         "mean": round(sum(scores) / len(scores), 2),
         "episodes": len(scores),
+        "minutes": round(episodes[-1]["wall_time"] / 60, 2),
     }
 
 
@@ -81,9 +83,10 @@ def median_and_each(values: Sequence[float | None], digits: int) -> str:
     return f"{statistics.median(shown):.{digits}f} ({seeds_list(values, digits)})"
 
 
-def screen_table(folder: Path = SCREENS) -> str:
+def screen_table(folder: Path = SCREENS, minutes: bool = False) -> str:
     """Every lever's first 40 episodes, best score at episode 30 first; the previous default
-    (``base``) on top, and what each lever set beside it."""
+    (``base``) on top, and what each lever set beside it; with ``minutes``, the minutes the
+    40 episodes took (two screens at a time, one thread each: a cost's size, not a timing)."""
     levers = screens(folder)
     if BASE not in levers:
         return "(no screen of the base yet)"
@@ -100,16 +103,17 @@ def screen_table(folder: Path = SCREENS) -> str:
         if lever != BASE and (common := [s for s in seeds if s in base_mean]):
             p = paired([means[seeds.index(s)] - base_mean[s] for s in common])
             against = interval(p, 1) + ("" if p["ci_t"] is None else f", {verdict(p)}")
+        took = f" {median_and_each([r['minutes'] for r in read], 1)} |" if minutes else ""
         rows.append((lever == BASE, statistics.median(means), lever,
                      f"| {lever} | {lever_sets(runs[seeds[0]], base[min(base)])} | "
                      f"{','.join(map(str, seeds))} | {median_and_each(at[20], 1)} | "
                      f"{median_and_each(at[30], 1)} | {median_and_each(means, 1)} | "
-                     f"{against} | {seeds_list(firsts)} |"))  # fmt: skip
+                     f"{against} | {seeds_list(firsts)} |{took}"))  # fmt: skip
     rows.sort(key=lambda r: (not r[0], -r[1], r[2]))
-    return "\n".join(["| lever | sets | seeds | score at episode 20 | score at episode 30 | "
-                      "mean of episodes 1-40 | that mean minus the base's, paired | first "
-                      "episode >= 30 |",
-                      "|---|---|---|---|---|---|---|---|", *(r[3] for r in rows)])  # fmt: skip
+    head = ("| lever | sets | seeds | score at episode 20 | score at episode 30 | mean of episodes "
+            "1-40 | that mean minus the base's, paired | first episode >= 30 |"
+            + (" minutes of the 40 episodes |" if minutes else ""))  # fmt: skip
+    return "\n".join([head, "|---" * (9 if minutes else 8) + "|", *(r[3] for r in rows)])
 
 
 def screen_resolved(folder: Path = SCREENS) -> str:
