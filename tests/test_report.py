@@ -272,6 +272,26 @@ def test_a_screen_names_what_its_lever_set_beside_the_base_from_the_records(tmp_
     assert "first episode >= 30" in table[0] and table[3].startswith("| tau-0.01 | `tau` 0.01 |")
 
 
+def test_a_screens_minutes_and_its_base_are_read_from_the_records(tmp_path):
+    def episodes(folder, scores, seconds):
+        folder.mkdir(parents=True)
+        (folder / "metrics.jsonl").write_text("".join(
+            json.dumps({"event": "episode", "score_mean": 1.0, "scores": [x],
+                        "wall_time": seconds * (i + 1) / len(scores)}) + "\n"
+            for i, x in enumerate(scores)))  # fmt: skip
+
+    screens, trials = tmp_path / "screens", tmp_path / "trials"
+    for seed in (0, 1):
+        episodes(screens / f"base_seed-{seed}", [1.0, 2.0], 60.0)
+        episodes(screens / f"slow_seed-{seed}", [1.0, 2.0], 150.0 + 30 * seed)
+    episodes(trials / "new_seed-0", [1.0, 2.0, 3.0], 99.0)  # its first two: the base's
+    episodes(trials / "new_seed-1", [1.0, 2.5, 3.0], 99.0)
+    assert first_episodes.first_episodes(screens / "slow_seed-1")["minutes"] == 3.0
+    assert first_episodes.screen_minutes(screens).endswith("slow 2.75x.")  # median 2.75 / 1
+    said = first_episodes.same_as_trials(screens, trials, "new")
+    assert said.endswith("on seeds 0; not on 1.")
+
+
 def test_pipelinings_verdict_in_words_is_its_records_intervals():
     d = report_records.compared("pipeline", "pipeline=True", "pipeline=False")
     text = pipelining.pipelining_in_words()

@@ -41,7 +41,9 @@ def first_episodes(folder: Path) -> dict[str, Any]:
         "first_30": first_at_30(scores),
         "mean": round(sum(scores) / len(scores), 2),
         "episodes": len(scores),
-        "minutes": round(episodes[-1]["wall_time"] / 60, 2),
+        "minutes": round(episodes[-1]["wall_time"] / 60, 2)
+        if "wall_time" in episodes[-1]
+        else None,
     }
 
 
@@ -50,8 +52,11 @@ def _flat(config: dict[str, Any]) -> dict[str, Any]:
             if isinstance(values, dict) for key, value in values.items()}  # fmt: skip
 
 
-# what a key held in runs whose config.yaml predates it (or, removed, what runs hold now)
+# what a key held in runs whose config.yaml predates it (or, removed, what runs hold now); the
+# levers' patch of the screens against the new default (levers.patch) added one key after the
+# base ran, adam_beta1, off at Adam's own 0.9
 CAME_WITH = {f"{s}.{k}": v for (s, k), v in {**BEFORE_THE_KEY, **REMOVED_KEYS}.items()}
+CAME_WITH["ddpg.adam_beta1"] = 0.9
 
 
 def lever_sets(folder: Path, base: Path) -> str:
@@ -67,7 +72,7 @@ def lever_sets(folder: Path, base: Path) -> str:
     return ", ".join(f"`{k.split('.', 1)[1]}` {mine[k]}" for k in keys) or "(the default then)"
 
 
-def screens(folder: Path = SCREENS) -> dict[str, dict[int, Path]]:
+def screens_of(folder: Path = SCREENS) -> dict[str, dict[int, Path]]:
     """Each lever's run folders by seed."""
     out: dict[str, dict[int, Path]] = {}
     for path in sorted(Path(folder).glob("*_seed-*")):
@@ -87,7 +92,7 @@ def screen_table(folder: Path = SCREENS, minutes: bool = False) -> str:
     """Every lever's first 40 episodes, best score at episode 30 first; the previous default
     (``base``) on top, and what each lever set beside it; with ``minutes``, the minutes the
     40 episodes took (two screens at a time, one thread each: a cost's size, not a timing)."""
-    levers = screens(folder)
+    levers = screens_of(folder)
     if BASE not in levers:
         return "(no screen of the base yet)"
     base = levers[BASE]
@@ -119,7 +124,7 @@ def screen_table(folder: Path = SCREENS, minutes: bool = False) -> str:
 def screen_resolved(folder: Path = SCREENS) -> str:
     """Which levers' mean of the first 40 episodes differs from the base's, paired by seed,
     by an interval that excludes 0 (the rest: not resolved)."""
-    levers = screens(folder)
+    levers = screens_of(folder)
     base = {seed: first_episodes(path)["mean"] for seed, path in levers.get(BASE, {}).items()}
     found = {"higher": [], "lower": []}
     total = 0
@@ -141,9 +146,38 @@ def screen_resolved(folder: Path = SCREENS) -> str:
 
 def screen_pair(a: str, b: str, folder: Path = SCREENS) -> str:
     """Lever ``a``'s mean of the first 40 episodes minus ``b``'s, paired by seed."""
-    levers = screens(folder)
+    levers = screens_of(folder)
     seeds = sorted(set(levers[a]) & set(levers[b]))
     p = paired([first_episodes(levers[a][s])["mean"] - first_episodes(levers[b][s])["mean"]
                 for s in seeds])  # fmt: skip
     return (f"{a} minus {b}, the mean of the first 40 episodes, paired by seed "
             f"({', '.join(map(str, seeds))}): {interval(p, 1)}, {verdict(p)}.")  # fmt: skip
+
+
+def same_as_trials(screens: Path, trials: Path, setting: str) -> str:
+    """The seeds on which the screens' ``base`` played, episode by episode, the arms' scores of
+    ``setting``'s trials (their first episodes): where it did, that base is that setting, bit
+    for bit on one host."""
+    base = screens_of(screens).get(BASE, {})
+    same, differ = [], []
+    for seed, folder in sorted(base.items()):
+        mine = [r["scores"] for r in read_records(folder / "metrics.jsonl", "episode")]
+        trial = trials / f"{setting}_seed-{seed}" / "metrics.jsonl"
+        if not trial.exists():
+            continue
+        theirs = [r["scores"] for r in read_records(trial, "episode")][: len(mine)]
+        (same if mine == theirs else differ).append(str(seed))
+    return (f"The base's episodes are those of the trials of {setting}, every arm's score "
+            f"equal, on seeds {', '.join(same) or 'none'}"
+            + (f"; not on {', '.join(differ)}" if differ else "") + ".")  # fmt: skip
+
+
+def screen_minutes(folder: Path = SCREENS) -> str:
+    """Each lever's median minutes for its episodes over the base's (screens run two at a time
+    on one thread each: the size of a lever's cost, not a timing)."""
+    levers = screens_of(folder)
+    median = {lever: statistics.median(first_episodes(p)["minutes"] for p in runs.values())
+              for lever, runs in levers.items()}  # fmt: skip
+    ratios = sorted((median[lever] / median[BASE], lever) for lever in median if lever != BASE)
+    return ("The minutes of a lever's 40 episodes over the base's, medians over its seeds: "
+            + ", ".join(f"{lever} {ratio:.2f}x" for ratio, lever in ratios) + ".")  # fmt: skip
