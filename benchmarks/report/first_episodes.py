@@ -18,6 +18,7 @@ from reacher_agent.metrics.jsonl import read_records
 from reacher_agent.sweeps.study import paired
 
 SCREENS = STUDY / "first-episodes"
+NEW_SCREENS = STUDY / "first-episodes-new-default"  # the levers' patch against the new default
 BASE = "base"  # the screens' name for the default of then (configs/previous-default.yaml)
 
 

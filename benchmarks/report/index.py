@@ -4,6 +4,7 @@ from the studies' records by the pages' own modules."""
 from __future__ import annotations
 
 from benchmarks.report.first_30 import first_30_finding
+from benchmarks.report.first_episodes import NEW_SCREENS, screen_minutes, screen_resolved
 from benchmarks.report.profiling_runs import selection
 from benchmarks.report.records import compared, study, trial_rows
 from benchmarks.report.robustness import robustness_paired
@@ -130,6 +131,12 @@ def findings_table() -> str:
         ),
         size_nstep_finding(),
         first_30_finding(),
+        (
+            "Do batch normalization, CrossQ, REDQ, D4PG or parameter noise make the first 40 "
+            "episodes learn faster than the default since 2026-12-25 (issue 59, 3 seeds)?",
+            f"{screen_resolved(NEW_SCREENS)} {screen_minutes(NEW_SCREENS)}",
+            "first-30.md",
+        ),
     ]
     lines = ["| question | answer | where |", "|---|---|---|"]
     for question, answer, page in table:
