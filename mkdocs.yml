@@ -49,6 +49,7 @@ nav:
       - The update budget: benchmarks/update-budget.md
       - The networks' size and n-step targets: benchmarks/size-nstep.md
       - The first 30 episodes: benchmarks/first-30.md
+      - Other levers against the new default: benchmarks/first-30-levers.md
       - The update: benchmarks/update.md
       - Code paths: benchmarks/code-paths.md
       - Training beside other work: benchmarks/contention.md

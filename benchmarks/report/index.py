@@ -135,7 +135,7 @@ def findings_table() -> str:
             "Do batch normalization, CrossQ, REDQ, D4PG or parameter noise make the first 40 "
             "episodes learn faster than the default since 2026-12-25 (issue 59, 3 seeds)?",
             f"{screen_resolved(NEW_SCREENS)} {screen_minutes(NEW_SCREENS)}",
-            "first-30.md",
+            "first-30-levers.md",
         ),
     ]
     lines = ["| question | answer | where |", "|---|---|---|"]
