@@ -276,20 +276,25 @@ def test_a_screens_minutes_and_its_base_are_read_from_the_records(tmp_path):
     def episodes(folder, scores, seconds):
         folder.mkdir(parents=True)
         (folder / "metrics.jsonl").write_text("".join(
-            json.dumps({"event": "episode", "score_mean": 1.0, "scores": [x],
+            json.dumps({"event": "episode", "score_mean": x, "scores": [x],
                         "wall_time": seconds * (i + 1) / len(scores)}) + "\n"
             for i, x in enumerate(scores)))  # fmt: skip
 
     screens, trials = tmp_path / "screens", tmp_path / "trials"
-    for seed in (0, 1):
+    for seed in (0, 1, 2):
         episodes(screens / f"base_seed-{seed}", [1.0, 2.0], 60.0)
-        episodes(screens / f"slow_seed-{seed}", [1.0, 2.0], 150.0 + 30 * seed)
+        episodes(screens / f"slow_seed-{seed}", [1.0, 2.0 + seed], 150.0 + 30 * seed)
+        episodes(screens / f"fast_seed-{seed}", [5.0, 6.0 + seed], 60.0)  # +4, +4.5, +5
     episodes(trials / "new_seed-0", [1.0, 2.0, 3.0], 99.0)  # its first two: the base's
     episodes(trials / "new_seed-1", [1.0, 2.5, 3.0], 99.0)
     assert first_episodes.first_episodes(screens / "slow_seed-1")["minutes"] == 3.0
-    assert first_episodes.screen_minutes(screens).endswith("slow 2.75x.")  # median 2.75 / 1
+    assert first_episodes.screen_minutes(screens).endswith("fast 1.00x, slow 3.00x.")
     said = first_episodes.same_as_trials(screens, trials, "new")
-    assert said.endswith("on seeds 0; not on 1.")
+    assert said.endswith("on seeds 0; not on 1.")  # seed 2 has no trial
+    assert first_episodes.screen_outcome(screens) == (
+        "Resolved above the base: fast; at no more minutes than the base: fast; both, so on "
+        "to trials: fast."
+    )
 
 
 def test_pipelinings_verdict_in_words_is_its_records_intervals():

@@ -182,3 +182,25 @@ def screen_minutes(folder: Path = SCREENS) -> str:
     ratios = sorted((median[lever] / median[BASE], lever) for lever in median if lever != BASE)
     return ("The minutes of a lever's 40 episodes over the base's, medians over its seeds: "
             + ", ".join(f"{lever} {ratio:.2f}x" for ratio, lever in ratios) + ".")  # fmt: skip
+
+
+def screen_outcome(folder: Path = SCREENS) -> str:
+    """Which levers a screen sends on: a mean of the first 40 episodes resolved above the
+    base's, at no more minutes than the base's (medians over the seeds)."""
+    levers = screens_of(folder)
+    base = {seed: first_episodes(path) for seed, path in levers[BASE].items()}
+    base_minutes = statistics.median(b["minutes"] for b in base.values())
+    higher, cheap = [], []
+    for lever, runs in sorted(levers.items()):
+        common = [s for s in sorted(runs) if s in base]
+        if lever == BASE or len(common) < 2:
+            continue
+        read = {s: first_episodes(runs[s]) for s in common}
+        if verdict(paired([read[s]["mean"] - base[s]["mean"] for s in common])) == "higher":
+            higher.append(lever)
+        if statistics.median(r["minutes"] for r in read.values()) <= base_minutes:
+            cheap.append(lever)
+    both = [lever for lever in higher if lever in cheap]
+    say = lambda xs: ", ".join(xs) or "none"  # noqa: E731
+    return (f"Resolved above the base: {say(higher)}; at no more minutes than the base: "
+            f"{say(cheap)}; both, so on to trials: {say(both)}.")  # fmt: skip
