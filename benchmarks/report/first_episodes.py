@@ -122,26 +122,43 @@ def screen_table(folder: Path = SCREENS, minutes: bool = False) -> str:
     return "\n".join([head, "|---" * (9 if minutes else 8) + "|", *(r[3] for r in rows)])
 
 
-def screen_resolved(folder: Path = SCREENS) -> str:
-    """Which levers' mean of the first 40 episodes differs from the base's, paired by seed,
-    by an interval that excludes 0 (the rest: not resolved)."""
+def against_base(folder: Path = SCREENS) -> dict[str, tuple[dict[str, Any], list[dict[str, Any]]]]:
+    """Each lever run on 2 or more of the base's seeds, by name: its mean of the first 40
+    episodes minus the base's, paired by seed, and what :func:`first_episodes` read of its runs
+    on those seeds."""
     levers = screens_of(folder)
     base = {seed: first_episodes(path)["mean"] for seed, path in levers.get(BASE, {}).items()}
-    found = {"higher": [], "lower": []}
-    total = 0
+    out = {}
     for lever, runs in sorted(levers.items()):
         common = [s for s in sorted(runs) if s in base]
         if lever == BASE or len(common) < 2:
             continue
-        p = paired([first_episodes(runs[s])["mean"] - base[s] for s in common])
-        total += 1
+        read = [first_episodes(runs[s]) for s in common]
+        out[lever] = (
+            paired([r["mean"] - base[s] for r, s in zip(read, common, strict=True)]),
+            read,
+        )
+    return out
+
+
+def median_minutes(runs: dict[int, Path]) -> float:
+    """The median over a lever's seeds of the minutes its episodes took."""
+    return statistics.median(first_episodes(path)["minutes"] for path in runs.values())
+
+
+def screen_resolved(folder: Path = SCREENS) -> str:
+    """Which levers' mean of the first 40 episodes differs from the base's, paired by seed,
+    by an interval that excludes 0 (the rest: not resolved)."""
+    found = {"higher": [], "lower": []}
+    compared = against_base(folder)
+    for lever, (p, _) in compared.items():
         if (word := verdict(p)) != "not resolved":
             found[word].append(f"{lever} {interval(p, 1)}")
     say = lambda xs: "; ".join(xs) if xs else "none"  # noqa: E731
     return (
-        f"Of {total} levers on 2 or more seeds, the mean of the first 40 episodes was resolved "
-        f"higher than the base's for {say(found['higher'])}, and lower for {say(found['lower'])}"
-        "; the rest are not resolved."
+        f"Of {len(compared)} levers on 2 or more seeds, the mean of the first 40 episodes was "
+        f"resolved higher than the base's for {say(found['higher'])}, and lower for "
+        f"{say(found['lower'])}; the rest are not resolved."
     )
 
 
@@ -176,9 +193,7 @@ def same_as_trials(screens: Path, trials: Path, setting: str) -> str:
 def screen_minutes(folder: Path = SCREENS) -> str:
     """Each lever's median minutes for its episodes over the base's (screens run two at a time
     on one thread each: the size of a lever's cost, not a timing)."""
-    levers = screens_of(folder)
-    median = {lever: statistics.median(first_episodes(p)["minutes"] for p in runs.values())
-              for lever, runs in levers.items()}  # fmt: skip
+    median = {lever: median_minutes(runs) for lever, runs in screens_of(folder).items()}
     ratios = sorted((median[lever] / median[BASE], lever) for lever in median if lever != BASE)
     return ("The minutes of a lever's 40 episodes over the base's, medians over its seeds: "
             + ", ".join(f"{lever} {ratio:.2f}x" for ratio, lever in ratios) + ".")  # fmt: skip
@@ -187,18 +202,12 @@ def screen_minutes(folder: Path = SCREENS) -> str:
 def screen_outcome(folder: Path = SCREENS) -> str:
     """Which levers a screen sends on: a mean of the first 40 episodes resolved above the
     base's, at no more minutes than the base's (medians over the seeds)."""
-    levers = screens_of(folder)
-    base = {seed: first_episodes(path) for seed, path in levers[BASE].items()}
-    base_minutes = statistics.median(b["minutes"] for b in base.values())
+    base_minutes = median_minutes(screens_of(folder)[BASE])
     higher, cheap = [], []
-    for lever, runs in sorted(levers.items()):
-        common = [s for s in sorted(runs) if s in base]
-        if lever == BASE or len(common) < 2:
-            continue
-        read = {s: first_episodes(runs[s]) for s in common}
-        if verdict(paired([read[s]["mean"] - base[s]["mean"] for s in common])) == "higher":
+    for lever, (p, read) in against_base(folder).items():
+        if verdict(p) == "higher":
             higher.append(lever)
-        if statistics.median(r["minutes"] for r in read.values()) <= base_minutes:
+        if statistics.median(r["minutes"] for r in read) <= base_minutes:
             cheap.append(lever)
     both = [lever for lever in higher if lever in cheap]
     say = lambda xs: ", ".join(xs) or "none"  # noqa: E731

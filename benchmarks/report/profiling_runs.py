@@ -38,12 +38,28 @@ MEASURES = {"final": ("the final training score", "higher", "lower"),
 SETTINGS = (("issue26-default", "default"), ("issue26-goal-speed-2", "`goal_speed` 2"))
 
 
+def measured(p: dict[str, Any], metric: str) -> str:
+    """``+0.98 [-0.08, +2.04], not resolved``: a paired difference in ``metric``, with the
+    verdict in that measure's words."""
+    return f"{interval(p)}, {verdict(p, *MEASURES[metric][1:])}"
+
+
 def differences(key: str, setting: str, against: str, metrics: list[str]) -> str:
     """``the worst drop +0.98 [-0.08, +2.04], not resolved; ...``: ``setting`` minus
     ``against``, paired by seed, each measure with its verdict."""
     diffs = compared(key, setting, against)
-    return "; ".join(f"{MEASURES[m][0]} {interval(diffs[m])}, {verdict(diffs[m], *MEASURES[m][1:])}"
-                     for m in metrics)  # fmt: skip
+    return "; ".join(f"{MEASURES[m][0]} {measured(diffs[m], m)}" for m in metrics)
+
+
+def against_snapshots(everies: tuple[int, ...] = (50, 10)) -> str:
+    """Profiling's last policy minus vanilla's best snapshot (a snapshot every ``every``
+    episodes), in both settings, each with its verdict."""
+    return "; ".join(
+        f"{shown}, a snapshot every {every}: "
+        f"{interval(c := selection(setting, every)['three_points_last - vanilla_selected'])}, "
+        f"{verdict(c)}"
+        for setting, shown in (("default", "default"), ("goal-speed-2", "`goal_speed` 2"))
+        for every in everies)  # fmt: skip
 
 
 def steadier(pairs: list[tuple[str, str, str]]) -> list[str]:
@@ -78,12 +94,6 @@ def seeds_findings() -> str:
         n = higher_seeds(key, "variant=three_points", "vanilla")
         final = differences(key, "variant=three_points", "vanilla", ["final_eval"])
         policy.append(f"{shown}: {final} (higher on {n} of 5 seeds)")
-    snapshots = "; ".join(
-        f"{shown}, a snapshot every {every}: "
-        f"{interval(c := selection(setting, every)['three_points_last - vanilla_selected'])}, "
-        f"{verdict(c)}"
-        for setting, shown in (("default", "default"), ("goal-speed-2", "`goal_speed` 2"))
-        for every in (50, 10))  # fmt: skip
     return "\n".join([
         f"- **The training curve**, three_points minus vanilla, paired by seed: {curve}. "
         "The curves are bit-identical up to the first round at episode 50 (the pairing check "
@@ -92,7 +102,7 @@ def seeds_findings() -> str:
         + (f"seen for {'; '.join(steady)}." if steady else "not reproduced here: neither is "
            "resolved smaller in either setting."),
         f"- **The final policy**, three_points minus vanilla: {'; '.join(policy)}. Against "
-        f"vanilla's best snapshot scored outside training: {snapshots}.",
+        f"vanilla's best snapshot scored outside training: {against_snapshots()}.",
     ])  # fmt: skip
 
 

@@ -4,7 +4,13 @@ settings under the schedule of then, issue 38's `goal_speed` 2 under that of 202
 
 from __future__ import annotations
 
-from benchmarks.report.profiling_runs import MEASURES, selection, steadier
+from benchmarks.report.profiling_runs import (
+    MEASURES,
+    against_snapshots,
+    measured,
+    selection,
+    steadier,
+)
 from benchmarks.report.records import compared, study
 from benchmarks.report.wording import interval, span, verdict
 
@@ -15,13 +21,10 @@ SETTINGS = (("issue26-default", "default, old schedule"),
 THREE = "variant=three_points"
 
 
-def _measure(key: str, setting: str, metric: str, against: str = "vanilla") -> str:
-    p = compared(key, setting, against)[metric]
-    return f"{interval(p)}, {verdict(p, *MEASURES[metric][1:])}"
-
-
 def _each(metric: str) -> str:
-    return "; ".join(f"{shown} {_measure(key, THREE, metric)}" for key, shown in SETTINGS)
+    """three_points minus vanilla in ``metric``, in each setting, with its verdict."""
+    return "; ".join(f"{shown} {measured(compared(key, THREE, 'vanilla')[metric], metric)}"
+                     for key, shown in SETTINGS)  # fmt: skip
 
 
 def _resolved_others() -> str:
@@ -51,12 +54,6 @@ def summary() -> str:
              [("variant=vanilla", "vanilla"), (THREE, "three_points"),
               ("restore=full", "`actor_critic` + `restore: full`")])))  # fmt: skip
     control = study("restore")["restore=parameters"]
-    snapshots = "; ".join(
-        f"{shown}, a snapshot every {every}: "
-        f"{interval(c := selection(setting, every)['three_points_last - vanilla_selected'])}, "
-        f"{verdict(c)}"
-        for setting, shown in (("default", "default"), ("goal-speed-2", "`goal_speed` 2"))
-        for every in (50, 10))  # fmt: skip
     variability = ", ".join(f"{shown} {study(key)[THREE]['variability_reduction_pct']:+.0f}%"
                             for key, shown in SETTINGS)  # fmt: skip
     return "\n".join([
@@ -71,9 +68,9 @@ def summary() -> str:
         "`restore: full` unless told otherwise, and warns when told `parameters`.",
         f"- **The policy a run deploys**, profiling's final policy minus vanilla's: "
         f"{_each('final_eval')}. Against vanilla's best snapshot scored outside training: "
-        f"{snapshots}. DDPG's actor drifts from its best deterministic policy between rounds, "
-        "and the rounds mostly replace the learner's `new` with a better `old` or `mix`; the "
-        "rounds the tie rule decided are listed on the benchmark pages.",
+        f"{against_snapshots()}. DDPG's actor drifts from its best deterministic policy between "
+        "rounds, and the rounds mostly replace the learner's `new` with a better `old` or `mix`; "
+        "the rounds the tie rule decided are listed on the benchmark pages.",
         "- **The paper's claims, as these runs test them.** *Up to 1.5x faster convergence*: "
         f"the solved episode, three_points minus vanilla: {_each('solved')}. *Up to 1.75x less "
         "variance in return*: `summarize`'s variability reduction (1 - the across-seed variance "
